@@ -14,7 +14,8 @@ Seeds are fixed (``--seed``): two runs give the same selections and planned metr
 bit; rendered metrics can differ in the third or fourth digit (libx264 does not always encode
 the same frames to the same bitstream within one process; see ``results.md``).
 
-The run recommends a default α (``unitsel.costs.DEFAULT_ALPHA``) from the GRID sweep: of the α
+The run recommends a default α (``unitsel.select.costs.DEFAULT_ALPHA``) from the GRID sweep: of the
+α
 whose mean mouth LMD (re-detected on the rendered output) is within one paired standard error
 of the lowest, the one with the fewest joins (:func:`benchmarks.quality.choose_alpha`). It
 does not edit the source: a person does, pointing to the result.
@@ -33,7 +34,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import quality, report, speed
+from benchmarks import quality, report, speed
 
 DEFAULT_OUTPUT = Path("results")
 SUITES = ("quality", "speed")

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from corpus_tools.align import (
+from corpus_tools.aligner import (
     Audio,
     align_audio,
     even_alignment,
@@ -42,8 +42,8 @@ from corpus_tools.align import (
     mfcc,
 )
 from unitsel.alignment import read_alignment
-from unitsel.phonetics.english import GRID_LETTER_NAMES
-from unitsel.phonetics.pinyin import spell
+from unitsel.text.english import GRID_LETTER_NAMES
+from unitsel.text.pinyin import spell
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 WITHIN = 0.040

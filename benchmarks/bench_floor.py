@@ -5,7 +5,7 @@ Run from the repository root::
     python benchmarks/bench_floor.py --clips 20
 
 On GRID clips (``../shared/data/grid_s1/video``) it measures, in one run and on one process:
-decoding to RGB frames (``unitsel.video.iter_frames``), the dlib 68-point shape predictor
+decoding to RGB frames (``unitsel.media.video.iter_frames``), the dlib 68-point shape predictor
 alone (on the box of one detection per clip, frames already decoded to gray), the HOG detector
 alone (no upsampling), and the whole ``corpus_tools.measure.measure_recording``. The floor is
 decode and predictor in sequence, ``1 / (1/decode + 1/predictor)``; each figure is printed next
@@ -24,8 +24,8 @@ import cv2
 import numpy as np
 
 from corpus_tools.measure import measure_recording
-from unitsel.face import load_face_models
-from unitsel.video import iter_frames
+from unitsel.face.tracker import load_face_models
+from unitsel.media.video import iter_frames
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/grid_s1"
 DETECTION_STRIDE = 5

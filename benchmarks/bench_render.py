@@ -11,7 +11,7 @@ reports, in one run:
 
 - **render + encode** (``SynthesisResult.save`` without audio) in frames/s, next to the
   **encode-only floor**: the same frames, rendered beforehand and held in memory, through the
-  same encoder with the same settings (:func:`unitsel.encode.encode_video`), and their ratio
+  same encoder with the same settings (:func:`unitsel.media.encode.encode_video`), and their ratio
   (target >= 0.5); and rendering alone;
 - the **real-time factor** of the whole synthesis with audio (alignment and audio read,
   selection, rendering, H.264 + AAC encoding, the mp4 written): seconds of video per second of
@@ -72,7 +72,7 @@ def _best(values: list[float]) -> float:
 def render_rates(synthesizer, sentences: Sequence[str], data: Path, out: Path,
                  repeat: int) -> dict[str, float]:
     """Frames/s of render + encode, of the encode-only floor and of rendering alone."""
-    from unitsel.encode import encode_video
+    from unitsel.media.encode import encode_video
 
     results = [synthesizer.synthesize(alignment=data / "align" / f"{name}.align")
                for name in sentences]
@@ -119,7 +119,7 @@ import json, resource, sys, time
 clock = time.perf_counter()
 from unitsel.corpus import Corpus
 from unitsel.synthesizer import Synthesizer
-from unitsel.utterance import Utterance
+from unitsel.text.utterance import Utterance
 job = json.loads(sys.argv[1])
 corpus = Corpus.open(job["corpus"])
 synthesizer = Synthesizer(corpus)
@@ -152,7 +152,7 @@ def run_child(job: dict) -> dict:
 def long_job(sentences: Sequence[str], data: Path, folder: Path, seconds: float) -> dict:
     """Units and a wav of held-out sentences one after another, ``seconds`` long or more."""
     from unitsel.alignment import read_alignment
-    from unitsel.encode import AUDIO_RATE, AudioFeed, AudioTrack
+    from unitsel.media.encode import AUDIO_RATE, AudioFeed, AudioTrack
 
     units: list[list] = []
     wav = folder / "long.wav"

@@ -23,8 +23,8 @@ import time
 
 import numpy as np
 
-from unitsel.costs import CostWeights, ShapeRanges
-from unitsel.viterbi import Lattice, LatticeColumn, viterbi, viterbi_numpy, warm_up
+from unitsel.select.costs import CostWeights, ShapeRanges
+from unitsel.select.viterbi import Lattice, LatticeColumn, viterbi, viterbi_numpy, warm_up
 
 TARGET_UNITS, TARGET_CANDIDATES, TARGET_MS = 20, 2000, 50.0
 
@@ -74,7 +74,7 @@ def cold_compile_seconds() -> float:
     """Compile time of the kernel in a fresh process with an empty numba cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        code = "from unitsel.viterbi import warm_up; print(warm_up())"
+        code = "from unitsel.select.viterbi import warm_up; print(warm_up())"
         out = subprocess.run([sys.executable, "-c", code], env=env, check=True,
                              capture_output=True, text=True)
     return float(out.stdout.strip().splitlines()[-1])

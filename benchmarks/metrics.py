@@ -7,7 +7,7 @@ renderer), so they are compared frame by frame; the caller cuts both to a common
 face) are left out of every per-frame metric, and a metric with no frame left is NaN.
 
 Units: lip measures and landmarks in canonical units (inter-ocular distance 1,
-:mod:`unitsel.canonical`), PSNR in dB.
+:mod:`unitsel.face.canonical`), PSNR in dB.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from collections.abc import Iterable
 import numba
 import numpy as np
 
-from unitsel.face import landmark_speed
+from unitsel.face.tracker import landmark_speed
 
 
 def common_length(*tracks: np.ndarray) -> list[np.ndarray]:
@@ -165,7 +165,8 @@ def lmd(a: np.ndarray, b: np.ndarray, centred: bool = False) -> float:
 
 def mouth_speeds(points: np.ndarray) -> np.ndarray:
     """Frame-to-frame speed of a landmark track: mean displacement of its points since the
-    previous frame (``unitsel.face.landmark_speed``); shape (F,), NaN for frame 0 and next to
+    previous frame (``unitsel.face.tracker.landmark_speed``); shape (F,), NaN for frame 0 and next
+    to
     lost frames."""
     return landmark_speed(np.asarray(points, dtype=np.float64))
 

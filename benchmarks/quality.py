@@ -23,7 +23,7 @@ Protocol
       (``SynthesisResult.cues``: the corpus's measured landmarks of the chosen frames, blended
       at joins) — what the selection controls;
     - **rendered**: the frames are rendered, encoded as the user gets them (H.264,
-      :func:`unitsel.encode.encode_video`), and the *same tracker* is run on the mp4 — mouth
+      :func:`unitsel.media.encode.encode_video`), and the *same tracker* is run on the mp4 — mouth
       landmarks re-detected on the output, which checks the rendering too.
 
 Metrics (:mod:`benchmarks.metrics`), per sentence, then mean and spread over sentences
@@ -38,7 +38,7 @@ Metrics (:mod:`benchmarks.metrics`), per sentence, then mean and spread over sen
     which the tracker finds the face.
 
 Baselines, all in the same run
-    unit selection at the default α (``unitsel.costs.DEFAULT_ALPHA``), α = 0 (shape only),
+    unit selection at the default α (``unitsel.select.costs.DEFAULT_ALPHA``), α = 0 (shape only),
     α = 1 (context only), a random clip of the right label per unit (the lattice column, so a
     backed-off label's clips when the corpus has none; seeded per sentence), static visemes
     (one fixed clip per viseme class for every unit of that class: the clip whose mean lip
@@ -52,7 +52,7 @@ Baselines, all in the same run
     compares the tracker's lip measures with the exact ones of the renderer (``.lips.csv``).
 
 α sweep
-    Each held-out sentence's lattice is built once (:func:`unitsel.selection.build_lattice`)
+    Each held-out sentence's lattice is built once (:func:`unitsel.select.selection.build_lattice`)
     and searched at every α of the sweep; per α: total VD and total SD of the chosen path,
     joins, and the planned and rendered metrics.
 """
@@ -68,8 +68,9 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks import metrics
 from unitsel.corpus import CONTEXT_FIELDS
-from unitsel.costs import (
+from unitsel.select.costs import (
     DEFAULT_ALPHA,
     DEFAULT_BACKOFF_WEIGHT,
     CostWeights,
@@ -77,9 +78,7 @@ from unitsel.costs import (
     shape_distance,
     visual_distance,
 )
-from unitsel.selection import Run, SelectedUnit, Selection, SelectionLattice
-
-from . import metrics
+from unitsel.select.selection import Run, SelectedUnit, Selection, SelectionLattice
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
@@ -257,16 +256,16 @@ def compare_tracks(lips: np.ndarray, mouth: np.ndarray | None, reference: Refere
 
 
 def decode(path: Path) -> list[np.ndarray]:
-    """Every RGB frame of a video (:func:`unitsel.video.iter_frames`)."""
-    from unitsel.video import iter_frames
+    """Every RGB frame of a video (:func:`unitsel.media.video.iter_frames`)."""
+    from unitsel.media.video import iter_frames
 
     return [rgb for _, rgb in iter_frames(path)]
 
 
 def tracker_floor(reference: Reference, work: Path) -> dict[str, float]:
-    """The recording encoded by :func:`unitsel.encode.encode_video` and measured again,
+    """The recording encoded by :func:`unitsel.media.encode.encode_video` and measured again,
     against its first measurement (module docstring); PSNR over the whole frame."""
-    from unitsel.encode import encode_video
+    from unitsel.media.encode import encode_video
 
     frames = decode(reference.path)
     out = work / "floor.mp4"
@@ -288,7 +287,7 @@ def tracker_floor(reference: Reference, work: Path) -> dict[str, float]:
 def selection_of_clips(lattice: SelectionLattice, clips: Sequence[int], *,
                        alpha: float = DEFAULT_ALPHA, gamma: float = 0.0,
                        backoff_weight: float = DEFAULT_BACKOFF_WEIGHT) -> Selection:
-    """A :class:`unitsel.selection.Selection` of given corpus clips, one per target unit of
+    """A :class:`unitsel.select.selection.Selection` of given corpus clips, one per target unit of
     the lattice's utterance, with its costs under the given weights (DESIGN.md §4), as the
     search would report them — for baselines that choose clips without the Viterbi."""
     corpus, tables, utterance = lattice.corpus, lattice.tables, lattice.utterance
@@ -390,8 +389,8 @@ def corpus_dvm(corpus):
     the median inner height, outer height and width of its clips (jaw, protrusion and the
     dominance functions stay the defaults; compound finals and diphthongs keep their
     sequences; ``sil`` sets the neutral mouth)."""
-    from unitsel.dvm import NEUTRAL, DynamicVisemeModel, VisemeTarget
-    from unitsel.phonetics.inventory import SIL, get_language
+    from unitsel.parametric.dvm import NEUTRAL, DynamicVisemeModel, VisemeTarget
+    from unitsel.text.inventory import SIL, get_language
 
     base = DynamicVisemeModel(corpus.language)
     targets: dict[int | str, VisemeTarget] = {}
@@ -431,7 +430,7 @@ def render_and_measure(result, reference: Reference, work: Path, keep: bool = Fa
                        ) -> Rendered:
     """Render ``result``, encode it, re-detect the face on the mp4 and compare (module
     docstring: the rendered metrics)."""
-    from unitsel.encode import encode_video
+    from unitsel.media.encode import encode_video
 
     layers = list(result.layers())
     backgrounds = list(result.background_frames())
@@ -532,8 +531,8 @@ def demo_dataset(sentences: int, work: Path, workers: int, seed: int, log: Log) 
     those on their own (module docstring)."""
     from corpus_tools.demo_corpus import build_demo_corpus, render_recording
     from corpus_tools.design import design_script
-    from unitsel.demo_speaker import DemoSpeaker
-    from unitsel.dvm import DynamicVisemeModel
+    from unitsel.parametric.demo_speaker import DemoSpeaker
+    from unitsel.parametric.dvm import DynamicVisemeModel
 
     clock = time.perf_counter()
     script = design_script("builtin", sentences, "zh", seed).sentences
@@ -573,8 +572,8 @@ def evaluate_sentence(held: HeldOut, index: int, dataset: Dataset, corpus, synth
     """Every method and every α on one held-out sentence (module docstring)."""
     from corpus_tools.demo_corpus import read_ground_truth
     from unitsel.alignment import read_alignment
-    from unitsel.dvm import DynamicVisemeModel
-    from unitsel.selection import build_lattice
+    from unitsel.parametric.dvm import DynamicVisemeModel
+    from unitsel.select.selection import build_lattice
 
     reference = measure_reference(held.video)
     utterance = read_alignment(held.alignment, dataset.language)
@@ -630,7 +629,7 @@ def showcase_sentence(held: HeldOut, dataset: Dataset, corpus, synthesizer, work
     lip-track plot show: recorded and synthesised frames (decoded from the mp4), both
     re-detected tracks, the planned track and the joins."""
     from unitsel.alignment import read_alignment
-    from unitsel.selection import build_lattice
+    from unitsel.select.selection import build_lattice
 
     reference = measure_reference(held.video)
     utterance = read_alignment(held.alignment, dataset.language)

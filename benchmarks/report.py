@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .quality import METHODS, RENDERED_METHODS
+from benchmarks.quality import METHODS, RENDERED_METHODS
 
 GRID_ATTRIBUTION = (
     "GRID audio-visual corpus, speaker 1 (CC BY 4.0): M. Cooke, J. Barker, S. Cunningham and "
@@ -238,7 +238,7 @@ DEFINITIONS = """## How the numbers are made
   seeded per sentence), α = 0, α = 1, static visemes (one fixed clip per viseme class: the
   clip nearest to the class's median mean lip height and width), and the DVM (lip parameters
   only; default targets and targets measured on the corpus).
-- **Floor**: the recording encoded by the renderer's encoder (`unitsel.encode.encode_video`)
+- **Floor**: the recording encoded by the renderer's encoder (`unitsel.media.encode.encode_video`)
   and measured again, against its first measurement: what the tracker reports for two
   near-identical videos of the same face, through the same encode step as every rendered
   output. On the demo speaker a second floor compares the tracker with the exact lips the

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from . import bench_floor, bench_index, bench_render, bench_search
+from benchmarks import bench_floor, bench_index, bench_render, bench_search
 
 Log = Callable[[str], None]
 
@@ -114,8 +114,8 @@ def index_speed(paths: Sequence[Path], alignments: Sequence[Path], size: SpeedSi
 def search_speed(size: SpeedSize, corpus_path: Path | None, alignments: Sequence[Path],
                  seed: int, log: Log) -> tuple[list[dict], dict]:
     """Viterbi time against the numpy reference, synthetic and real lattices."""
-    from unitsel.costs import CostWeights, ShapeRanges
-    from unitsel.viterbi import viterbi, viterbi_numpy, warm_up
+    from unitsel.select.costs import CostWeights, ShapeRanges
+    from unitsel.select.viterbi import viterbi, viterbi_numpy, warm_up
 
     log("speed: search")
     rng = np.random.default_rng(seed)
@@ -140,7 +140,7 @@ def search_speed(size: SpeedSize, corpus_path: Path | None, alignments: Sequence
     if corpus_path is not None and alignments:
         from unitsel.alignment import read_alignment
         from unitsel.corpus import Corpus
-        from unitsel.selection import build_lattice
+        from unitsel.select.selection import build_lattice
 
         with Corpus.open(corpus_path) as corpus:
             build, fast, slow, candidates = [], [], [], []

@@ -1,5 +1,5 @@
 """``python -m corpus_tools``: the same as the ``corpus-tools`` command."""
 
-from .cli import main
+from corpus_tools.cli import main
 
 raise SystemExit(main())

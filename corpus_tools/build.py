@@ -36,11 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
+from corpus_tools.recording import RecordingTrack
 from unitsel.corpus import CorpusWriter, UnitClip
 from unitsel.errors import AlignmentError, UnitselError
-from unitsel.utterance import Utterance
-
-from .recording import RecordingTrack
+from unitsel.text.utterance import Utterance
 
 #: Media file endings the folder form of ``build`` treats as recordings.
 VIDEO_SUFFIXES = (".mp4", ".mpg", ".mpeg", ".mov", ".avi", ".mkv", ".webm", ".m4v")
@@ -210,7 +209,7 @@ def _init_worker(slots, lock) -> None:
     global _worker_slot
     import cv2
 
-    from unitsel.face import load_face_models
+    from unitsel.face.tracker import load_face_models
 
     cv2.setNumThreads(1)
     load_face_models()
@@ -243,7 +242,7 @@ def _overall_progress(total: int, enabled: bool):
 
 def measure(video: Path, show_progress: bool = False, position: int = 0) -> RecordingTrack:
     """Measure one recording (``corpus_tools.measure.measure_recording``) with a progress bar."""
-    from .measure import measure_recording
+    from corpus_tools.measure import measure_recording
 
     bar = _progress(str(video), position, show_progress)
     try:
@@ -309,8 +308,8 @@ def _measure_in_order(videos: Sequence[Path], workers: int, show_progress: bool
 
 
 def _patch_geometry() -> tuple[tuple[int, int], dict]:
-    """Patch size (H, W) and geometry of ``unitsel.canonical`` for the corpus meta."""
-    from unitsel import canonical
+    """Patch size (H, W) and geometry of ``unitsel.face.canonical`` for the corpus meta."""
+    from unitsel.face import canonical
 
     geometry = canonical.patch_geometry() if hasattr(canonical, "patch_geometry") else {}
     shape = (int(canonical.PATCH_HEIGHT), int(canonical.PATCH_WIDTH))
@@ -356,9 +355,8 @@ def build_corpus(
         When nothing could be indexed (the message lists why for each recording), or the
         output cannot be written.
     """
-    from unitsel.phonetics import get_language
-
-    from . import stats
+    from corpus_tools import stats
+    from unitsel.text import get_language
 
     output = Path(output)
     clock = time.perf_counter()

@@ -21,12 +21,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from corpus_tools.aligner.cli import add_align_command
+from corpus_tools.demo_corpus import add_demo_corpus_command
+from corpus_tools.design import add_design_command
 from unitsel import __version__
 from unitsel.errors import UnitselError
-
-from .align_cli import add_align_command
-from .demo_corpus import add_demo_corpus_command
-from .design import add_design_command
 
 #: Exit status of a build that wrote a corpus but skipped some recordings.
 EXIT_PARTIAL = 1
@@ -73,7 +72,7 @@ def jobs_from_args(inputs: Sequence[str], alignments: Sequence[str]):
 
     Returns ``(jobs, failures)`` (failures: recordings of a folder without an alignment).
     """
-    from .build import BuildFailure, RecordingJob, pair_folder
+    from corpus_tools.build import BuildFailure, RecordingJob, pair_folder
 
     videos = [Path(x) for x in inputs if not Path(x).is_dir()]
     if len(alignments) != len(videos):
@@ -107,10 +106,9 @@ def aligned_jobs(inputs: Sequence[str], transcripts: Sequence[str], language: st
     """Align each VIDEO to its transcript (all recordings together, so the aligner's speaker
     adaptation sees all of them) and pair the videos with the TextGrids written to
     ``OUTPUT.alignments/``; returns ``(jobs, failures)`` like :func:`jobs_from_args`."""
+    from corpus_tools.aligner import align_many
+    from corpus_tools.build import BuildFailure, RecordingJob
     from unitsel.alignment.textgrid import write_textgrid
-
-    from .align import align_many
-    from .build import BuildFailure, RecordingJob
 
     videos = [Path(x) for x in inputs]
     if any(v.is_dir() for v in videos):
@@ -137,7 +135,7 @@ def aligned_jobs(inputs: Sequence[str], transcripts: Sequence[str], language: st
 
 
 def _run_build(args: argparse.Namespace) -> int:
-    from .build import build_corpus
+    from corpus_tools.build import build_corpus
 
     if args.transcript and args.alignment:
         raise UnitselError("give each VIDEO either --alignment or --transcript, not a mix")
@@ -277,9 +275,8 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_report(args: argparse.Namespace) -> int:
+    from corpus_tools.report import write_report
     from unitsel.corpus import Corpus
-
-    from .report import write_report
 
     with Corpus.open(args.corpus) as corpus:
         written = write_report(corpus, Path(args.output), recordings=args.recording or None)

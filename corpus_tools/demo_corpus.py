@@ -3,16 +3,18 @@
 ``build_demo_corpus`` designs a script (:mod:`corpus_tools.design`, built-in pool), and for each
 sentence
 
-1. times its units: espeak-ng's speech when :mod:`unitsel.speech` is available (the audio and
-   its timed units), else the duration model (:func:`unitsel.phonetics.text_to_utterance`, no
+1. times its units: espeak-ng's speech when :mod:`unitsel.speech.espeak` is available (the audio and
+   its timed units), else the duration model (:func:`unitsel.text.text_to_utterance`, no
    audio);
-2. computes the DVM track of those units (:class:`unitsel.dvm.DynamicVisemeModel`, 25 fps) and
-   renders it with :class:`unitsel.demo_speaker.DemoSpeaker` (head motion and blinks seeded per
+2. computes the DVM track of those units (:class:`unitsel.parametric.dvm.DynamicVisemeModel`, 25
+   fps) and
+   renders it with :class:`unitsel.parametric.demo_speaker.DemoSpeaker` (head motion and blinks
+   seeded per
    recording);
 3. writes ``demo_NNN.mp4`` (H.264 through PyAV, with AAC audio when there is speech), its
    ``demo_NNN.TextGrid`` (:func:`unitsel.alignment.textgrid.write_textgrid`) and
    ``demo_NNN.lips.csv``: per frame the exact lip measurements of the landmarks the renderer
-   moved (:func:`unitsel.demo_speaker.ground_truth_lips`, canonical units) and the DVM
+   moved (:func:`unitsel.parametric.demo_speaker.ground_truth_lips`, canonical units) and the DVM
    parameters.
 
 Then the recordings go through the normal indexer (:func:`corpus_tools.build.build_corpus`):
@@ -40,10 +42,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from unitsel.errors import UnitselError
-from unitsel.utterance import Utterance
+from unitsel.text.utterance import Utterance
 
 if TYPE_CHECKING:
-    from .build import BuildResult
+    from corpus_tools.build import BuildResult
 
 #: Sentences in a demo corpus by default: ~3 minutes of speech, built in under a minute on a
 #: 2-core machine (see the report in the README).
@@ -78,9 +80,9 @@ class DemoRecording:
 
 
 def speech_available() -> bool:
-    """Whether espeak-ng speech (``unitsel.speech.speak``) can be used."""
+    """Whether espeak-ng speech (``unitsel.speech.espeak.speak``) can be used."""
     try:
-        from unitsel.speech import speak  # noqa: F401
+        from unitsel.speech.espeak import speak  # noqa: F401
     except ImportError:
         return False
     return True
@@ -90,11 +92,11 @@ def timed_units(text: str, language: str, use_speech: bool
                 ) -> tuple[Utterance, np.ndarray | None, int | None]:
     """The sentence's timed units and, with speech, its samples and sample rate."""
     if use_speech:
-        from unitsel.speech import speak
+        from unitsel.speech.espeak import speak
 
         speech = speak(text, language)
         return speech.utterance, np.asarray(speech.samples, dtype=np.float32), speech.sample_rate
-    from unitsel.phonetics import text_to_utterance
+    from unitsel.text import text_to_utterance
 
     return text_to_utterance(text, language), None, None
 
@@ -141,8 +143,8 @@ def render_recording(text: str, stem: Path, language: str, seed: int, use_speech
                      speaker=None, model=None) -> DemoRecording:
     """Render one sentence of the demo speaker to ``STEM.mp4``, ``.TextGrid``, ``.lips.csv``."""
     from unitsel.alignment.textgrid import write_textgrid
-    from unitsel.demo_speaker import DemoSpeaker, ground_truth_lips
-    from unitsel.dvm import DynamicVisemeModel
+    from unitsel.parametric.demo_speaker import DemoSpeaker, ground_truth_lips
+    from unitsel.parametric.dvm import DynamicVisemeModel
 
     speaker = speaker or DemoSpeaker()
     model = model or DynamicVisemeModel(language)
@@ -237,16 +239,15 @@ def build_demo_corpus(
     workers : int
         Measuring processes of the indexer.
     speech : bool, optional
-        Use espeak-ng (timings and audio); default: when ``unitsel.speech`` is available.
+        Use espeak-ng (timings and audio); default: when ``unitsel.speech.espeak`` is available.
     texts : iterable of str, optional
         Record these sentences instead of a designed script.
     """
-    from unitsel.demo_speaker import DemoSpeaker
-    from unitsel.dvm import DynamicVisemeModel
-    from unitsel.phonetics import get_language
-
-    from .build import RecordingJob, build_corpus
-    from .design import design_script
+    from corpus_tools.build import RecordingJob, build_corpus
+    from corpus_tools.design import design_script
+    from unitsel.parametric.demo_speaker import DemoSpeaker
+    from unitsel.parametric.dvm import DynamicVisemeModel
+    from unitsel.text import get_language
 
     log = log or (lambda message: None)
     try:
@@ -276,7 +277,7 @@ def build_demo_corpus(
         script = design_script("builtin", sentences, language, seed)
         chosen, summary = script.sentences, script.coverage.summary(per_label=False)
     else:
-        from .design import coverage, make_candidates
+        from corpus_tools.design import coverage, make_candidates
 
         candidates, skipped = make_candidates(list(texts), language, "the given sentences")
         if skipped:

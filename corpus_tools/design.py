@@ -44,8 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from unitsel.errors import UnitselError
-from unitsel.phonetics.inventory import SIL, UnitKind, get_language
-from unitsel.utterance import Utterance
+from unitsel.text.inventory import SIL, UnitKind, get_language
+from unitsel.text.utterance import Utterance
 
 Combination = tuple[str, int, int]
 """``(label, viseme class before, viseme class after)``."""
@@ -122,7 +122,7 @@ def make_candidates(texts: Iterable[str], language: str, source: str = "the pool
 
     Duplicate sentences are kept once.
     """
-    from unitsel.phonetics import text_to_utterance
+    from unitsel.text import text_to_utterance
 
     candidates, skipped, seen = [], [], set()
     for line_number, text in enumerate(texts, start=1):

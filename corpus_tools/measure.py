@@ -16,7 +16,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from unitsel.canonical import (
+from corpus_tools.recording import RecordingTrack
+from unitsel.errors import UnitselError
+from unitsel.face.canonical import (
     LOWER_FACE,
     apply_transform,
     lip_measurements,
@@ -24,8 +26,7 @@ from unitsel.canonical import (
     to_canonical_transform,
     warp_to_patch,
 )
-from unitsel.errors import UnitselError
-from unitsel.face import (
+from unitsel.face.tracker import (
     FaceModels,
     FaceTracker,
     LandmarkSmoother,
@@ -33,9 +34,7 @@ from unitsel.face import (
     landmark_speed,
     smoothing_window,
 )
-from unitsel.video import VideoReader
-
-from .recording import RecordingTrack
+from unitsel.media.video import VideoReader
 
 PROGRESS_EVERY = 25
 """Frames between progress updates."""
@@ -76,7 +75,7 @@ def measure_recording(path: str | Path, progress: Any = None,
         A bar with ``update(n)`` (its ``total`` is set if unset) or a function
         ``progress(frames_done, frames_total)``; ``frames_total`` is the probe's estimate.
     models : FaceModels, optional
-        dlib models (:func:`unitsel.face.load_face_models`, loaded once per process).
+        dlib models (:func:`unitsel.face.tracker.load_face_models`, loaded once per process).
 
     Returns
     -------

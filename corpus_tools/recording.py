@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from unitsel.video import AudioRef
+from unitsel.media.video import AudioRef
 
 
 @dataclass

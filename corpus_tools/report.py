@@ -16,10 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from corpus_tools.stats import MIN_CLIPS
 from unitsel.corpus import Corpus, RecordingInfo
 from unitsel.errors import UnitselError
-
-from .stats import MIN_CLIPS
 
 
 def _figure(width: float, height: float):

@@ -26,18 +26,17 @@ import os
 import sys
 from pathlib import Path
 
+from corpus_tools.demo_corpus import DEFAULT_SENTENCES, build_demo_corpus, speech_available
 from unitsel import __version__
-from unitsel.cli_synth import (
+from unitsel.cli.synth import (
     check_synth_args,
     cue_exporters,
     synthesize_and_save,
     synthesize_from_corpus,
 )
 from unitsel.corpus import Corpus
-from unitsel.costs import DEFAULT_ALPHA
 from unitsel.errors import UnitselError
-
-from .demo_corpus import DEFAULT_SENTENCES, build_demo_corpus, speech_available
+from unitsel.select.costs import DEFAULT_ALPHA
 
 SAMPLE = "你好，欢迎使用视觉语音合成。"
 
@@ -151,11 +150,11 @@ def run_say(args: argparse.Namespace) -> int:
     """Run ``unitsel say``."""
     check_synth_args(args)
     if args.method == "dvm":
-        from unitsel.parametric import ParametricSynthesizer
+        from unitsel.parametric.synthesizer import ParametricSynthesizer
 
         return synthesize_and_save(ParametricSynthesizer(args.lang), args, "say")
     # the front end's errors (e.g. English words in Mandarin mode) come before any building
-    from unitsel.phonetics import text_to_utterance
+    from unitsel.text import text_to_utterance
 
     text_to_utterance(args.text, args.lang)
     corpus_path = ensure_demo_corpus(args.lang, rebuild=args.rebuild, quiet=args.quiet)

@@ -1,14 +1,16 @@
 """Corpus statistics stored with a corpus (DESIGN.md §4, §6).
 
 - **Duration model**: per-label mean and spread of the aligned unit durations
-  (:meth:`unitsel.durations.DurationModel.fit`, all units, usable or not: durations come from the
+  (:meth:`unitsel.text.durations.DurationModel.fit`, all units, usable or not: durations come from
+  the
   alignment, not the face).
 - **Unit features**: one mouth-shape vector per usable clip (:func:`unit_features`).
-- **Hardness**: H(u) estimated from those features (:func:`unitsel.confusion.estimate_hardness`;
+- **Hardness**: H(u) estimated from those features
+  (:func:`unitsel.select.confusion.estimate_hardness`;
   labels with fewer than :data:`MIN_CLIPS` clips keep the inventory default, and the stored
-  :class:`~unitsel.confusion.Hardness` says which were estimated).
+  :class:`~unitsel.select.confusion.Hardness` says which were estimated).
 - **Confusion trees**: clustered from the per-label mean features
-  (:func:`unitsel.confusion.trees_from_samples`).
+  (:func:`unitsel.select.confusion.trees_from_samples`).
 - **Shape ranges**: min and max of inner-lip height, outer-lip height and lip width over every
   frame with a face — the SD normalisers.
 - **Coverage**: usable clips per label (every label of the inventory) and the labels with fewer
@@ -38,10 +40,10 @@ from typing import Any
 
 import numpy as np
 
-from unitsel.confusion import default_hardness, estimate_hardness, trees_from_samples
 from unitsel.corpus import Corpus, CorpusShapeRanges
-from unitsel.durations import DurationModel
-from unitsel.phonetics import get_language
+from unitsel.select.confusion import default_hardness, estimate_hardness, trees_from_samples
+from unitsel.text import get_language
+from unitsel.text.durations import DurationModel
 
 #: A label needs this many usable clips to have its hardness and tree position measured, and
 #: fewer is reported as poor coverage.

@@ -1,4 +1,4 @@
-"""The built-in aligner (corpus_tools.align, corpus-tools align; DESIGN.md §3, §8)."""
+"""The built-in aligner (corpus_tools.aligner, corpus-tools align; DESIGN.md §3, §8)."""
 
 from __future__ import annotations
 
@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from scipy.signal import resample_poly
 
-from corpus_tools import align as aligner
-from corpus_tools.align_cli import add_align_command
+from corpus_tools import aligner
+from corpus_tools.aligner.cli import add_align_command
 from unitsel.alignment import read_alignment
 from unitsel.errors import AlignmentError, PronunciationError, TextError, UnitselError
-from unitsel.phonetics.english import GRID_LETTER_NAMES
-from unitsel.phonetics.pinyin import spell
-from unitsel.speech import speak, target_units
+from unitsel.speech.espeak import speak, target_units
+from unitsel.text.english import GRID_LETTER_NAMES
+from unitsel.text.pinyin import spell
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 GRID = DATA / "grid_s1"

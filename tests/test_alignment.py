@@ -24,14 +24,14 @@ from unitsel.alignment import (
 )
 from unitsel.alignment.labels import PhoneInterval, phones_to_units, unit_label
 from unitsel.errors import AlignmentError
-from unitsel.phonetics.inventory import (
+from unitsel.text.inventory import (
     EN_CONSONANTS,
     EN_VOWELS,
     ZH_FINALS,
     ZH_INITIALS,
     UnitKind,
 )
-from unitsel.utterance import TimedUnit, Utterance, Word
+from unitsel.text.utterance import TimedUnit, Utterance, Word
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 CHARSIU = DATA / "charsiu_zh"

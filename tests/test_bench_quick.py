@@ -43,7 +43,7 @@ def corpus(tmp_path_factory):
 @pytest.fixture(scope="module")
 def lattice(corpus):
     from unitsel.alignment import read_alignment
-    from unitsel.selection import build_lattice
+    from unitsel.select.selection import build_lattice
 
     return build_lattice(corpus, read_alignment(GRID / "align" / f"{HELD_OUT}.align", "en"))
 
@@ -100,7 +100,7 @@ def test_static_visemes_use_one_clip_per_class(lattice, corpus):
 
 
 def test_corpus_dvm_targets_are_the_corpus_medians(corpus):
-    from unitsel.dvm import DynamicVisemeModel
+    from unitsel.parametric.dvm import DynamicVisemeModel
 
     fitted = quality.corpus_dvm(corpus)
     default = DynamicVisemeModel("en")
@@ -173,7 +173,7 @@ def test_tiny_run_reports_every_method_against_the_floor(tiny_run):
             assert math.isfinite(rendered[key]["mean"]), (method, key)
     for method in ("dvm", "dvm_corpus"):
         assert math.isfinite(methods[method]["planned"]["dtw"]["mean"])
-    from unitsel.costs import DEFAULT_ALPHA
+    from unitsel.select.costs import DEFAULT_ALPHA
 
     alphas = sorted({*quality.SIZES["tiny"].alphas, DEFAULT_ALPHA})  # the default is always swept
     assert [entry["alpha"] for entry in grid["sweep"]] == alphas

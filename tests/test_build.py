@@ -206,7 +206,7 @@ def test_frame_centre_rule_and_short_units():
 def test_alignment_may_run_at_most_one_frame_past_the_video(measured):
     from corpus_tools.build import check_alignment_fits, video_end
     from unitsel.errors import AlignmentError
-    from unitsel.utterance import Utterance
+    from unitsel.text.utterance import Utterance
 
     track, _, job = measured
     end = video_end(track)

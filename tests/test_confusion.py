@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from unitsel.confusion import (
+from unitsel.select.confusion import (
     MOUTH_FEATURES,
     SEQUENCE_POSITIONS,
     ConfusionTree,
@@ -22,7 +22,7 @@ from unitsel.confusion import (
     estimate_hardness,
     trees_from_samples,
 )
-from unitsel.phonetics.inventory import get_language
+from unitsel.text.inventory import get_language
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

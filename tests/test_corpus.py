@@ -410,7 +410,7 @@ def grid_corpus(tmp_path_factory) -> Path:
 
 
 def test_grid_corpus_api(grid_corpus):
-    from unitsel.canonical import LOWER_FACE, PATCH_HEIGHT, PATCH_WIDTH
+    from unitsel.face.canonical import LOWER_FACE, PATCH_HEIGHT, PATCH_WIDTH
 
     with Corpus.open(grid_corpus) as corpus:
         assert corpus.patch_shape == (PATCH_HEIGHT, PATCH_WIDTH)

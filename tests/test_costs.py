@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from unitsel.costs import (
+from unitsel.select.costs import (
     DEFAULT_ALPHA,
     DEFAULT_GAMMA,
     CostWeights,
@@ -23,8 +23,8 @@ from unitsel.costs import (
     unit_cost,
     visual_distance,
 )
-from unitsel.phonetics.inventory import get_language
-from unitsel.utterance import Utterance
+from unitsel.text.inventory import get_language
+from unitsel.text.utterance import Utterance
 
 # A five-label toy inventory for the VD hand checks: indices 0..4.
 TOY_D = np.array([

@@ -13,16 +13,17 @@ import numpy as np
 import pytest
 
 from corpus_tools import demo_corpus, design
-from unitsel import canonical, text_to_utterance
+from unitsel import text_to_utterance
 from unitsel.corpus import Corpus
-from unitsel.demo_speaker import FRAME_SIZE, DemoSpeaker, ground_truth_lips
-from unitsel.dvm import (
+from unitsel.errors import UnitselError
+from unitsel.face import canonical
+from unitsel.parametric.demo_speaker import FRAME_SIZE, DemoSpeaker, ground_truth_lips
+from unitsel.parametric.dvm import (
     ENGLISH_PHONEME_TARGETS,
     ENGLISH_TARGETS,
     MANDARIN_TARGETS,
     DynamicVisemeModel,
 )
-from unitsel.errors import UnitselError
 
 ALL_TARGETS = [np.array(v.target) for v in (*MANDARIN_TARGETS.values(), *ENGLISH_TARGETS.values(),
                                             *ENGLISH_PHONEME_TARGETS.values())]
@@ -229,7 +230,7 @@ def test_demo_corpus_files(demo):
     assert (demo.recordings_folder / "script.txt").read_text(encoding="utf-8").splitlines() == [
         r.text for r in demo.recordings]
     from unitsel.alignment import read_alignment
-    from unitsel.video import probe
+    from unitsel.media.video import probe
 
     for recording in demo.recordings:
         info = probe(recording.video)
@@ -267,7 +268,7 @@ def test_indexer_finds_the_face_and_measures_the_ground_truth(demo):
 def test_demo_recording_without_speech(tmp_path, speaker):
     recording = demo_corpus.render_recording("妈妈", tmp_path / "mama", "zh", 0, False,
                                              speaker)
-    from unitsel.video import probe
+    from unitsel.media.video import probe
 
     info = probe(recording.video)
     assert info.audio is None and not recording.has_audio

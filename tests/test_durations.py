@@ -2,7 +2,7 @@
 
 import pytest
 
-from unitsel.durations import DurationModel, PlannedUnit, time_plan
+from unitsel.text.durations import DurationModel, PlannedUnit, time_plan
 
 
 def test_rate_scales_durations_and_pauses():

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from unitsel import Utterance, canonical, text_to_utterance
-from unitsel.dvm import (
+from unitsel import Utterance, text_to_utterance
+from unitsel.face import canonical
+from unitsel.parametric.dvm import (
     INITIAL_SHARE,
     INNER,
     LIP_PARAMETERS,
@@ -15,7 +16,7 @@ from unitsel.dvm import (
     PARAMETERS,
     DynamicVisemeModel,
 )
-from unitsel.phonetics.inventory import SIL, get_language
+from unitsel.text.inventory import SIL, get_language
 
 
 def isolated(lang: str, label: str, seconds: float = 1.0) -> Utterance:

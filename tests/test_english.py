@@ -6,10 +6,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from unitsel.durations import PAUSES
 from unitsel.errors import PronunciationError, TextError
-from unitsel.phonetics import ENGLISH, text_to_utterance
-from unitsel.phonetics.english import (
+from unitsel.text import ENGLISH, text_to_utterance
+from unitsel.text.durations import PAUSES
+from unitsel.text.english import (
     GRID_LETTER_NAMES,
     english_plan,
     number_to_words,

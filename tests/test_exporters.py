@@ -15,9 +15,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from unitsel.canonical import MEAN_SHAPE
 from unitsel.errors import UnitselError
-from unitsel.exporters import (
+from unitsel.export import (
     EXPORTERS,
     MouthCue,
     MouthTrack,
@@ -30,9 +29,9 @@ from unitsel.exporters import (
     get_exporter,
     write_requested_cues,
 )
-from unitsel.exporters.fap import MOUTH_FAPS, FapUnits, fap_values, neutral_mouth
-from unitsel.exporters.moho_dat import switch_keys
-from unitsel.exporters.rhubarb_shapes import (
+from unitsel.export.fap import MOUTH_FAPS, FapUnits, fap_values, neutral_mouth
+from unitsel.export.moho_dat import switch_keys
+from unitsel.export.rhubarb_shapes import (
     CLASS_RULES,
     LABEL_RULES,
     MIN_SPLIT_SECONDS,
@@ -43,9 +42,10 @@ from unitsel.exporters.rhubarb_shapes import (
     rule_for,
     shape_timeline,
 )
-from unitsel.phonetics import text_to_utterance
-from unitsel.phonetics.inventory import ENGLISH, MANDARIN, get_language
-from unitsel.utterance import Utterance
+from unitsel.face.canonical import MEAN_SHAPE
+from unitsel.text import text_to_utterance
+from unitsel.text.inventory import ENGLISH, MANDARIN, get_language
+from unitsel.text.utterance import Utterance
 
 NEUTRAL = MEAN_SHAPE[48:68].astype(np.float64)
 

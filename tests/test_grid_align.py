@@ -9,10 +9,10 @@ import pytest
 
 from unitsel.alignment.base import is_silence
 from unitsel.alignment.grid import TICKS_PER_SECOND, GridAlignFormat
-from unitsel.durations import DurationModel
 from unitsel.errors import AlignmentError
-from unitsel.phonetics.english import GRID_LETTER_NAMES, pronounce
-from unitsel.utterance import Utterance, Word
+from unitsel.text.durations import DurationModel
+from unitsel.text.english import GRID_LETTER_NAMES, pronounce
+from unitsel.text.utterance import Utterance, Word
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 ALIGN_DIR = DATA / "grid_s1" / "align"

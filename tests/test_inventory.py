@@ -3,8 +3,8 @@
 import pytest
 
 from unitsel.errors import TextError
-from unitsel.phonetics.inventory import ENGLISH, MANDARIN, SIL, UnitKind, get_language
-from unitsel.phonetics.pinyin import parse_syllable, spell
+from unitsel.text.inventory import ENGLISH, MANDARIN, SIL, UnitKind, get_language
+from unitsel.text.pinyin import parse_syllable, spell
 
 # The seed's static Mandarin viseme classes, as printed in DESIGN.md §3.
 SEED_CLASSES = {

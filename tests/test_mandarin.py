@@ -10,11 +10,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pypinyin import Style, lazy_pinyin
 
-from unitsel.durations import PAUSES
 from unitsel.errors import TextError
-from unitsel.phonetics import MANDARIN, Syllable, parse_syllable, text_to_utterance
-from unitsel.phonetics.mandarin import is_pinyin, mandarin_plan, mandarin_syllables, tone_sandhi
-from unitsel.phonetics.numbers_zh import cardinal, number_to_hanzi, read_number_at
+from unitsel.text import MANDARIN, Syllable, parse_syllable, text_to_utterance
+from unitsel.text.durations import PAUSES
+from unitsel.text.mandarin import is_pinyin, mandarin_plan, mandarin_syllables, tone_sandhi
+from unitsel.text.numbers_zh import cardinal, number_to_hanzi, read_number_at
 
 
 def syllables(text: str) -> list[Syllable]:

@@ -15,8 +15,10 @@ import pytest
 
 from corpus_tools import measure
 from corpus_tools.recording import AudioRef, RecordingTrack
-from unitsel import canonical, face, video
 from unitsel.errors import UnitselError
+from unitsel.face import canonical
+from unitsel.face import tracker as face
+from unitsel.media import video
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "grid_s1"
 # Clips with clear articulation (words open the mouth at least twice as wide, on average, as

@@ -1,5 +1,5 @@
 """The rendering stages on real GRID data: time-warp, join morph, background track, composite and
-encode (unitsel.timewarp, .morph, .background, .composite, .encode; DESIGN.md §5)."""
+encode (unitsel.render.timewarp, .morph, .background, .composite, .encode; DESIGN.md §5)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ import cv2
 import numpy as np
 import pytest
 
-from unitsel.canonical import LOWER_FACE, apply_transform, warp_patch
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
-from unitsel.video import iter_frames
+from unitsel.face.canonical import LOWER_FACE, apply_transform, warp_patch
+from unitsel.media.video import iter_frames
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
@@ -48,7 +48,7 @@ def psnr(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_frame_count_rounds_half_up_and_centres_are_mid_frame():
-    from unitsel.timewarp import frame_centres, output_frame_count
+    from unitsel.render.timewarp import frame_centres, output_frame_count
 
     assert output_frame_count(3.0, 25) == 75
     assert output_frame_count(2.98, 25) == 75  # 74.5 frames: half up, as GRID's 75
@@ -62,7 +62,7 @@ def test_frame_count_rounds_half_up_and_centres_are_mid_frame():
 def test_a_recording_time_warped_onto_its_own_alignment_plays_its_frames(corpus):
     """One run, targets = the clips' own times: output frame k is recording frame k (the
     time-warp and the corpus builder use the same frame-centre rule)."""
-    from unitsel.timewarp import ClipTimes, output_frame_count, time_warp
+    from unitsel.render.timewarp import ClipTimes, output_frame_count, time_warp
 
     for recording in corpus.recordings:
         ids = corpus.units_of(recording.id)
@@ -79,7 +79,7 @@ def test_a_recording_time_warped_onto_its_own_alignment_plays_its_frames(corpus)
 
 def clip_times(rows, lengths, starts, fps=25.0):
     """Clips aligned at ``starts`` (s) whose frames fill their interval exactly."""
-    from unitsel.timewarp import ClipTimes
+    from unitsel.render.timewarp import ClipTimes
 
     starts = np.asarray(starts, dtype=float)
     lengths = np.asarray(lengths)
@@ -87,7 +87,7 @@ def clip_times(rows, lengths, starts, fps=25.0):
 
 
 def test_nearest_frame_stretches_and_squeezes():
-    from unitsel.timewarp import time_warp
+    from unitsel.render.timewarp import time_warp
 
     # a 2-frame clip stretched over 4 frames, then a 4-frame clip squeezed into 2 frames
     clips = clip_times([100, 200], [2, 4], [1.0, 5.0])
@@ -98,7 +98,7 @@ def test_nearest_frame_stretches_and_squeezes():
     np.testing.assert_array_equal(warp.rows[:, 0], [100, 100, 101, 101, 201, 203])
     np.testing.assert_array_equal(warp.join_frames, [4])
     # a clip whose alignment is shorter than a frame ("short" in the corpus) always shows it
-    from unitsel.timewarp import ClipTimes
+    from unitsel.render.timewarp import ClipTimes
 
     short = ClipTimes.of([7], [1], [2.0], [2.01], [2.02], 25.0)
     warp = time_warp([0.0], [0.2], short, [0], 5, 25)
@@ -106,7 +106,7 @@ def test_nearest_frame_stretches_and_squeezes():
 
 
 def test_join_cross_fade_weights():
-    from unitsel.timewarp import time_warp
+    from unitsel.render.timewarp import time_warp
 
     starts, ends = [0.0, 0.4, 0.8], [0.4, 0.8, 1.6]
     clips = clip_times([0, 100, 200], [10, 10, 20], [0.0, 3.0, 6.0])
@@ -127,7 +127,7 @@ def test_join_cross_fade_weights():
 
 
 def test_short_runs_between_joins_still_sum_to_one():
-    from unitsel.timewarp import time_warp
+    from unitsel.render.timewarp import time_warp
 
     starts = np.arange(8) * 0.04
     clips = clip_times(np.arange(8) * 10, np.ones(8, int), np.arange(8) * 1.0)
@@ -140,7 +140,7 @@ def test_short_runs_between_joins_still_sum_to_one():
 
 
 def test_mesh_warp_is_identity_for_the_same_shape(corpus):
-    from unitsel.morph import MorphMesh
+    from unitsel.render.morph import MorphMesh
 
     mesh = MorphMesh.build()
     row = corpus.units[5]["row"]
@@ -150,7 +150,7 @@ def test_mesh_warp_is_identity_for_the_same_shape(corpus):
 
 def test_mesh_warp_moves_landmarks_onto_the_target_shape(corpus):
     """Dots drawn at one frame's mouth and jaw points land on another frame's points."""
-    from unitsel.morph import MESH_LANDMARKS, MorphMesh
+    from unitsel.render.morph import MESH_LANDMARKS, MorphMesh
 
     mesh = MorphMesh.build()
     lips = corpus.lips[:, 1]
@@ -183,7 +183,7 @@ def test_mesh_warp_moves_landmarks_onto_the_target_shape(corpus):
 
 
 def test_morph_layers_blend_shape_and_images(corpus):
-    from unitsel.morph import MorphMesh, morph_layers
+    from unitsel.render.morph import MorphMesh, morph_layers
 
     mesh = MorphMesh.build()
     rows = np.array([corpus.units[3]["row"], corpus.units[40]["row"]])
@@ -203,7 +203,7 @@ def test_morph_layers_blend_shape_and_images(corpus):
 
 
 def test_ping_pong_plays_forward_and_back():
-    from unitsel.background import ping_pong
+    from unitsel.render.background import ping_pong
 
     np.testing.assert_array_equal(ping_pong(np.arange(12), 25, 25, 4),
                                   [0, 1, 2, 3, 2, 1, 0, 1, 2, 3, 2, 1])
@@ -214,7 +214,7 @@ def test_ping_pong_plays_forward_and_back():
 
 def test_video_frames_random_access_matches_sequential_decode(corpus, recording_frames,
                                                               monkeypatch):
-    import unitsel.background as background
+    import unitsel.render.background as background
 
     monkeypatch.setattr(background, "CACHE_BYTES", 1)  # two blocks: seeks back every time
     path = corpus.recordings[0].path
@@ -227,7 +227,7 @@ def test_video_frames_random_access_matches_sequential_decode(corpus, recording_
 
 
 def test_default_background_is_a_closed_steady_stretch(corpus):
-    from unitsel.background import choose_background_stretch, corpus_background, frame_scores
+    from unitsel.render.background import choose_background_stretch, corpus_background, frame_scores
 
     stretch = choose_background_stretch(corpus, seconds=1.0)
     recording = corpus.recordings_by_id[stretch.recording]
@@ -258,7 +258,7 @@ def test_default_background_is_a_closed_steady_stretch(corpus):
 
 
 def test_background_photo_without_a_face_is_an_error(tmp_path):
-    from unitsel.background import file_background
+    from unitsel.render.background import file_background
 
     blank = tmp_path / "wall.png"
     cv2.imwrite(str(blank), np.full((288, 360, 3), 128, np.uint8))
@@ -273,7 +273,7 @@ def test_background_photo_without_a_face_is_an_error(tmp_path):
 
 
 def test_background_photo_is_tracked(tmp_path, recording_frames, corpus):
-    from unitsel.background import file_background
+    from unitsel.render.background import file_background
 
     still = tmp_path / "still.png"
     cv2.imwrite(str(still), cv2.cvtColor(recording_frames[10], cv2.COLOR_RGB2BGR))
@@ -293,7 +293,7 @@ def test_background_photo_is_tracked(tmp_path, recording_frames, corpus):
 def test_a_frames_own_patch_goes_back_where_it_came_from(corpus, recording_frames):
     """Pasting a frame's patch into the same frame with its pose changes almost nothing:
     the canonical → image placement inverts the corpus's image → canonical cut."""
-    from unitsel.composite import Compositor
+    from unitsel.render.composite import Compositor
 
     compositor = Compositor()
     for k in (5, 30, 55):
@@ -310,7 +310,7 @@ def test_a_frames_own_patch_goes_back_where_it_came_from(corpus, recording_frame
 
 
 def test_composite_leaves_everything_outside_the_mask_alone(corpus, recording_frames):
-    from unitsel.composite import Compositor, composite_shape
+    from unitsel.render.composite import Compositor, composite_shape
 
     k, source = 40, int(corpus.units[60]["row"])
     row = corpus.recordings[0].first_row + k
@@ -339,7 +339,7 @@ def test_composite_leaves_everything_outside_the_mask_alone(corpus, recording_fr
 
 
 def test_colour_match_undoes_a_brightness_change(corpus):
-    from unitsel.composite import Compositor
+    from unitsel.render.composite import Compositor
 
     compositor = Compositor()
     row = int(corpus.units[30]["row"])
@@ -353,7 +353,7 @@ def test_colour_match_undoes_a_brightness_change(corpus):
 
 
 def test_composite_of_a_face_half_outside_the_frame(corpus, recording_frames):
-    from unitsel.composite import Compositor
+    from unitsel.render.composite import Compositor
 
     row = corpus.recordings[0].first_row
     shifted = corpus.transforms[row].astype(np.float64).copy()
@@ -389,7 +389,7 @@ def _decode(path: Path) -> tuple[int, float, float | None]:
 
 
 def test_mp4_has_the_frames_rate_and_fitted_audio(tmp_path, recording_frames, corpus):
-    from unitsel.encode import AudioTrack, encode_video
+    from unitsel.media.encode import AudioTrack, encode_video
 
     audio = AudioTrack.from_file(corpus.recordings[0].path)
     assert 2.9 < audio.duration < 3.1 and audio.channels in (1, 2)
@@ -411,7 +411,7 @@ def test_mp4_has_the_frames_rate_and_fitted_audio(tmp_path, recording_frames, co
 
 
 def test_odd_sized_frames_are_cropped_to_even(tmp_path):
-    from unitsel.encode import encode_video
+    from unitsel.media.encode import encode_video
 
     frames = (np.full((101, 77, 3), v, np.uint8) for v in (10, 200, 90))
     encode_video(frames, tmp_path / "odd.mp4", 25)
@@ -421,7 +421,7 @@ def test_odd_sized_frames_are_cropped_to_even(tmp_path):
 
 
 def test_frames_dir_has_pngs_and_wav(tmp_path, recording_frames, corpus):
-    from unitsel.encode import FRAME_PATTERN, AudioTrack, write_frames
+    from unitsel.media.encode import FRAME_PATTERN, AudioTrack, write_frames
 
     folder = tmp_path / "frames"
     audio = AudioTrack.from_file(corpus.recordings[0].path)
@@ -441,7 +441,7 @@ def test_frames_dir_has_pngs_and_wav(tmp_path, recording_frames, corpus):
 
 
 def test_an_interrupted_encode_leaves_nothing_behind(tmp_path, recording_frames):
-    from unitsel.encode import encode_video
+    from unitsel.media.encode import encode_video
 
     out = tmp_path / "out.mp4"
     encode_video(iter(recording_frames[:5]), out, 25)
@@ -461,7 +461,7 @@ def test_an_interrupted_encode_leaves_nothing_behind(tmp_path, recording_frames)
 
 
 def test_bad_outputs_and_audio_are_clear_errors(tmp_path, recording_frames):
-    from unitsel.encode import AudioTrack, encode_video
+    from unitsel.media.encode import AudioTrack, encode_video
 
     frames = recording_frames[:3]
     with pytest.raises(UnitselError, match="does not exist"):
@@ -491,7 +491,7 @@ def test_bad_outputs_and_audio_are_clear_errors(tmp_path, recording_frames):
 
 
 def test_render_ahead_passes_frames_errors_and_stops_early():
-    from unitsel.encode import render_ahead
+    from unitsel.media.encode import render_ahead
 
     assert list(render_ahead(iter(range(10)), depth=2)) == list(range(10))
 

@@ -1,4 +1,5 @@
-"""Unit selection over a real corpus (unitsel.selection, ``unitsel select``): one clip per unit,
+"""Unit selection over a real corpus (unitsel.select.selection, ``unitsel select``): one clip per
+unit,
 natural runs, cost parts, backoff, the one-frame floor and bad input (DESIGN.md §4)."""
 
 from __future__ import annotations
@@ -15,12 +16,12 @@ import pytest
 
 from unitsel import text_to_utterance
 from unitsel.alignment import read_alignment
-from unitsel.confusion import default_trees
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
-from unitsel.phonetics import get_language
-from unitsel.selection import Selection, build_lattice, nearest_labels, select_units
-from unitsel.utterance import CONTEXT_OFFSETS, Utterance
+from unitsel.select.confusion import default_trees
+from unitsel.select.selection import Selection, build_lattice, nearest_labels, select_units
+from unitsel.text import get_language
+from unitsel.text.utterance import CONTEXT_OFFSETS, Utterance
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
@@ -347,7 +348,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_cli_select_explain_and_json(corpus, corpus_path, capsys):
-    from unitsel.cli import main
+    from unitsel.cli.main import main
 
     align = GRID / "align" / f"{HELD_OUT}.align"
     result = run_cli("select", "--alignment", align, "-c", corpus_path, "--explain")
@@ -389,7 +390,7 @@ def test_cli_select_explain_and_json(corpus, corpus_path, capsys):
     ],
 )
 def test_cli_select_errors_are_one_line_with_status_2(corpus_path, capsys, args, needle):
-    from unitsel.cli import main
+    from unitsel.cli.main import main
 
     assert main(["select", *args, "-c", str(corpus_path)]) == 2
     err = capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""espeak-ng speech with timed target units (unitsel.speech, DESIGN.md §3)."""
+"""espeak-ng speech with timed target units (unitsel.speech.espeak, DESIGN.md §3)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ import wave
 import numpy as np
 import pytest
 
-from unitsel.durations import EDGE_PAUSE
 from unitsel.errors import PronunciationError, TextError
-from unitsel.phonetics import text_to_utterance
-from unitsel.phonetics.english import GRID_LETTER_NAMES
-from unitsel.phonetics.inventory import SIL
-from unitsel.speech import MIN_PAUSE_SECONDS, MIN_UNIT_SECONDS, Speech, speak
+from unitsel.speech.espeak import MIN_PAUSE_SECONDS, MIN_UNIT_SECONDS, Speech, speak
+from unitsel.text import text_to_utterance
+from unitsel.text.durations import EDGE_PAUSE
+from unitsel.text.english import GRID_LETTER_NAMES
+from unitsel.text.inventory import SIL
 
 ZH_TEXT = "你好，世界。银行行长在重庆！"
 EN_TEXT = "Bin blue at F three soon. Place red, by Z nine again!"
@@ -98,7 +98,7 @@ def test_rate_changes_the_length():
 
 
 def test_pitch_option():
-    from corpus_tools.align import speaker_pitch
+    from corpus_tools.aligner import speaker_pitch
 
     low = speak("ni3 hao3 shi4 jie4", "zh", pitch=15)
     high = speak("ni3 hao3 shi4 jie4", "zh", pitch=85)
@@ -195,7 +195,7 @@ def test_bad_input(kwargs, error, needle):
 
 
 def test_splicing_silence_keeps_positions_consistent():
-    from unitsel.speech import _splice
+    from unitsel.speech.espeak import _splice
 
     samples = np.arange(10, dtype=np.float32) + 1
     spliced = _splice(samples, [(4, 3)])
@@ -205,7 +205,7 @@ def test_splicing_silence_keeps_positions_consistent():
 
 
 def test_espeak_substitutions_are_assigned_to_our_units():
-    from unitsel.speech import _assign_by_edit_distance
+    from unitsel.speech.espeak import _assign_by_edit_distance
 
     # fed b l 'u: ; heard b l 'u: (same): one each
     assert _assign_by_edit_distance(["b", "l", "u:"], ["b", "l", "'u:"]) == [0, 1, 2]

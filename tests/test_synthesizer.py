@@ -14,11 +14,11 @@ import cv2
 import numpy as np
 import pytest
 
-from unitsel.canonical import apply_transform, lip_measurements, to_canonical_transform
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
-from unitsel.face import iter_gray, track_face
-from unitsel.video import iter_frames
+from unitsel.face.canonical import apply_transform, lip_measurements, to_canonical_transform
+from unitsel.face.tracker import iter_gray, track_face
+from unitsel.media.video import iter_frames
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
@@ -168,7 +168,7 @@ def test_joins_are_no_faster_than_the_recordings_with_the_morph_only(corpus, syn
 
 
 def test_mouth_track_matches_the_frames(rendered, corpus):
-    from unitsel.exporters.base import check_track
+    from unitsel.export.base import check_track
 
     result, _path = rendered[HELD_OUT[0]]
     track = result.cues
@@ -184,7 +184,7 @@ def test_mouth_track_matches_the_frames(rendered, corpus):
 
 
 def test_render_of_a_given_selection_is_what_synthesize_makes(synthesizer):
-    from unitsel.selection import select_units
+    from unitsel.select.selection import select_units
 
     result = synthesizer.synthesize(alignment=alignment(HELD_OUT[1]))
     other = select_units(synthesizer.corpus, result.utterance, alpha=0.0)
@@ -262,7 +262,7 @@ def test_text_without_audio_uses_the_duration_model(synthesizer, tmp_path):
 
 
 def test_text_is_spoken_when_the_speech_engine_is_there(synthesizer, tmp_path):
-    pytest.importorskip("unitsel.speech")
+    pytest.importorskip("unitsel.speech.espeak")
     result = synthesizer.synthesize(text="place red by b one soon")
     assert result.audio is not None
     assert result.audio.duration == pytest.approx(result.utterance.end, abs=1e-3)
@@ -340,8 +340,8 @@ def test_bad_input_is_a_clear_error_and_writes_nothing(synthesizer, corpus, tmp_
 
 
 def run_synth(*argv: str) -> int:
-    """``unitsel synth ARGS`` as ``unitsel.cli.main`` runs it (its own parser here)."""
-    from unitsel.cli_synth import add_synth_command
+    """``unitsel synth ARGS`` as ``unitsel.cli.main.main`` runs it (its own parser here)."""
+    from unitsel.cli.synth import add_synth_command
 
     parser = argparse.ArgumentParser(prog="unitsel")
     add_synth_command(parser.add_subparsers(dest="command"))
@@ -365,10 +365,10 @@ def test_cli_writes_the_video_and_a_summary(corpus, tmp_path, capsys):
 
 
 def test_cli_hands_the_mouth_track_to_the_cue_exporters(corpus, tmp_path, capsys):
-    from unitsel.cli_synth import cue_exporters
+    from unitsel.cli.synth import cue_exporters
 
     if None in cue_exporters():
-        pytest.skip("unitsel.exporters has no add_cue_arguments / write_requested_cues yet")
+        pytest.skip("unitsel.export has no add_cue_arguments / write_requested_cues yet")
     held = HELD_OUT[0]
     cues = tmp_path / "cues.tsv"
     assert run_synth("--alignment", str(alignment(held)), "-c", str(corpus.path), "-o",

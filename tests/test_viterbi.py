@@ -10,8 +10,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import unitsel.viterbi as viterbi_module
-from unitsel.costs import (
+import unitsel.select.viterbi as viterbi_module
+from unitsel.select.costs import (
     CostWeights,
     ShapeRanges,
     are_consecutive,
@@ -21,8 +21,8 @@ from unitsel.costs import (
     unit_cost,
     visual_distance,
 )
-from unitsel.utterance import Utterance
-from unitsel.viterbi import Lattice, LatticeColumn, viterbi, viterbi_numpy, warm_up
+from unitsel.select.viterbi import Lattice, LatticeColumn, viterbi, viterbi_numpy, warm_up
+from unitsel.text.utterance import Utterance
 
 UNIT_RANGES = ShapeRanges(0.0, 1.0, 0.0, 1.0)
 

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from .confusion import ConfusionTree, ConfusionTrees, Hardness, default_trees
-from .corpus import Corpus
-from .durations import DurationModel
-from .errors import AlignmentError, TextError, UnitselError
-from .phonetics import get_language, text_to_utterance
-from .selection import Selection, select_units
-from .synthesizer import SynthesisResult, Synthesizer
-from .utterance import TimedUnit, Utterance, Word
+from unitsel.corpus import Corpus
+from unitsel.errors import AlignmentError, TextError, UnitselError
+from unitsel.select.confusion import ConfusionTree, ConfusionTrees, Hardness, default_trees
+from unitsel.select.selection import Selection, select_units
+from unitsel.synthesizer import SynthesisResult, Synthesizer
+from unitsel.text import get_language, text_to_utterance
+from unitsel.text.durations import DurationModel
+from unitsel.text.utterance import TimedUnit, Utterance, Word
 
 __version__ = "0.1.0"
 

@@ -1,5 +1,5 @@
 """``python -m unitsel``: the same as the ``unitsel`` command."""
 
-from .cli import main
+from unitsel.cli.main import main
 
 raise SystemExit(main())

@@ -9,9 +9,9 @@
 Where the target units come from (:meth:`Synthesizer.synthesize`)
     - ``utterance=``: ready timed units;
     - ``alignment=FILE`` (TextGrid, HTK .lab, JSON, GRID .align), usually with ``audio=FILE``;
-    - ``text=``: with ``no_audio=True`` (or when :mod:`unitsel.speech` is unavailable) the
+    - ``text=``: with ``no_audio=True`` (or when :mod:`unitsel.speech.espeak` is unavailable) the
       corpus's duration model gives the times and the video is silent; otherwise espeak-ng
-      speaks the text (:func:`unitsel.speech.speak`) and its timings and audio are used.
+      speaks the text (:func:`unitsel.speech.espeak.speak`) and its timings and audio are used.
       Text with an audio file needs an alignment of that audio (``corpus-tools align``).
 
 Audio and alignment lengths
@@ -22,18 +22,22 @@ Audio and alignment lengths
     says by how much, unless ``fit_audio=True`` asks for the padding or cutting anyway.
 
 Rendering (per output frame, on the fly)
-    :func:`unitsel.timewarp.time_warp` says which corpus frames, and with what weights, make the
+    :func:`unitsel.render.timewarp.time_warp` says which corpus frames, and with what weights, make
+    the
     frame; one frame is used as it is, several (a join) are morphed to their weighted in-between
-    shape and cross-dissolved (:func:`unitsel.morph.morph_layers`); the patch is composited onto
-    the background frame (:mod:`unitsel.background`, :mod:`unitsel.composite`) and streamed to
-    the encoder (:mod:`unitsel.encode`). Nothing but the per-frame plan (a few numbers a frame)
+    shape and cross-dissolved (:func:`unitsel.render.morph.morph_layers`); the patch is composited
+    onto
+    the background frame (:mod:`unitsel.render.background`, :mod:`unitsel.render.composite`) and
+    streamed to
+    the encoder (:mod:`unitsel.media.encode`). Nothing but the per-frame plan (a few numbers a
+    frame)
     is held in memory.
 
 Mouth track (``result.cues``)
-    A :class:`unitsel.exporters.track.MouthTrack`: one cue per target unit
-    (:func:`unitsel.exporters.cues.cues_from_utterance`: ``sil`` cues fill any gap), and per
+    A :class:`unitsel.export.track.MouthTrack`: one cue per target unit
+    (:func:`unitsel.export.cues.cues_from_utterance`: ``sil`` cues fill any gap), and per
     output frame the mouth landmarks 48–67 and the lip measures of the shape the frame shows
-    (canonical units) — what the cue exporters (``unitsel.exporters``) write.
+    (canonical units) — what the cue exporters (``unitsel.export``) write.
 """
 
 from __future__ import annotations
@@ -45,7 +49,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .background import (
+from unitsel.errors import UnitselError
+from unitsel.export.cues import cues_from_utterance
+from unitsel.export.track import MouthTrack
+from unitsel.face.canonical import LOWER_FACE, PatchGeometry, lip_measurements
+from unitsel.media.encode import AudioTrack, EncodeStats, encode_video, render_ahead, write_frames
+from unitsel.render.background import (
     BACKGROUND_SECONDS,
     BackgroundStretch,
     BackgroundTrack,
@@ -53,17 +62,12 @@ from .background import (
     corpus_background,
     file_background,
 )
-from .canonical import LOWER_FACE, PatchGeometry, lip_measurements
-from .composite import BLENDS, CompositeLayers, Compositor
-from .costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, CostWeights
-from .encode import AudioTrack, EncodeStats, encode_video, render_ahead, write_frames
-from .errors import UnitselError
-from .exporters.cues import cues_from_utterance
-from .exporters.track import MouthTrack
-from .morph import MorphMesh, blend_shapes, morph_layers
-from .selection import Selection, corpus_fps, select_units
-from .timewarp import ClipTimes, TimeWarp, output_frame_count, time_warp
-from .utterance import Utterance
+from unitsel.render.composite import BLENDS, CompositeLayers, Compositor
+from unitsel.render.morph import MorphMesh, blend_shapes, morph_layers
+from unitsel.render.timewarp import ClipTimes, TimeWarp, output_frame_count, time_warp
+from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, CostWeights
+from unitsel.select.selection import Selection, corpus_fps, select_units
+from unitsel.text.utterance import Utterance
 
 AUDIO_TOLERANCE = 0.25
 """Audio may differ from the alignment's length by this many seconds ..."""
@@ -173,7 +177,7 @@ class SynthesisResult:
     def save(self, path: str | Path | None = None, *, frames_dir: str | Path | None = None,
              progress: Callable[[int], None] | None = None) -> EncodeStats:
         """Render and write the video: an H.264 mp4 with AAC audio at ``path``, or PNG frames
-        (and ``audio.wav``) into ``frames_dir``. Written atomically (:mod:`unitsel.encode`).
+        (and ``audio.wav``) into ``frames_dir``. Written atomically (:mod:`unitsel.media.encode`).
 
         Parameters
         ----------
@@ -222,12 +226,12 @@ class Synthesizer:
     morph_frames : int
         Frames on each side of a join over which the mouth is morphed (0: hard cuts).
     blend : {"feather", "poisson"}
-        How the lower face is blended into the background (:mod:`unitsel.composite`).
+        How the lower face is blended into the background (:mod:`unitsel.render.composite`).
     background : path, optional
         A photo or video of the speaker to composite onto; default the corpus stretch that
-        needs the least correction (:func:`unitsel.background.choose_background_stretch`).
+        needs the least correction (:func:`unitsel.render.background.choose_background_stretch`).
     alpha, gamma, backoff_weight, prune_to
-        The selection's weights (:func:`unitsel.selection.select_units`).
+        The selection's weights (:func:`unitsel.select.selection.select_units`).
     colour_match : bool
         Match the patch's colour and brightness to the background around the mask.
     background_seconds : float
@@ -253,7 +257,7 @@ class Synthesizer:
         geometry: PatchGeometry | None = None,
     ):
         if isinstance(corpus, (str, Path)):
-            from .corpus import Corpus
+            from unitsel.corpus import Corpus
 
             corpus = Corpus.open(corpus)
         self.corpus = corpus
@@ -424,8 +428,8 @@ class Synthesizer:
 
     @staticmethod
     def _read_alignment(path: str | Path, lang: str) -> Utterance:
-        from .alignment import read_alignment
-        from .errors import AlignmentError
+        from unitsel.alignment import read_alignment
+        from unitsel.errors import AlignmentError
 
         utterance = read_alignment(path, lang)
         if not len(utterance):
@@ -489,7 +493,7 @@ def target_utterance(
     spoken = None if no_audio else _speak(text, lang, rate, model)
     if spoken is not None:
         return spoken[0], spoken[1], "the spoken text"
-    from .phonetics import text_to_utterance
+    from unitsel.text import text_to_utterance
 
     return text_to_utterance(text, lang, rate=rate, model=model), None, "the units"
 
@@ -512,10 +516,10 @@ def _check_audio(audio: AudioTrack, duration: float, what: str, fit: bool) -> li
 
 
 def _speak(text: str, lang: str, rate: float, model) -> tuple[Utterance, AudioTrack] | None:
-    """espeak-ng's timed units and audio for ``text`` (None when :mod:`unitsel.speech` is not
+    """espeak-ng's timed units and audio for ``text`` (None when :mod:`unitsel.speech.espeak` is not
     installed)."""
     try:
-        from .speech import speak
+        from unitsel.speech.espeak import speak
     except ImportError:
         return None
     try:

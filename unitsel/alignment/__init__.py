@@ -20,14 +20,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import AlignmentError
-from ..phonetics.inventory import LANGUAGES
-from ..utterance import Utterance
-from .base import AlignmentFormat, is_silence
-from .grid import GridAlignFormat
-from .htk import HtkLabFormat
-from .json_format import JsonFormat
-from .textgrid import TextGridFormat, write_textgrid
+from unitsel.alignment.base import AlignmentFormat, is_silence
+from unitsel.alignment.grid import GridAlignFormat
+from unitsel.alignment.htk import HtkLabFormat
+from unitsel.alignment.json_format import JsonFormat
+from unitsel.alignment.textgrid import TextGridFormat, write_textgrid
+from unitsel.errors import AlignmentError
+from unitsel.text.inventory import LANGUAGES
+from unitsel.text.utterance import Utterance
 
 #: Every known format, in the order used when sniffing a file's content.
 FORMATS: tuple[AlignmentFormat, ...] = (TextGridFormat(), HtkLabFormat(), JsonFormat(),

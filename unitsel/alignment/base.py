@@ -9,7 +9,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from pathlib import Path
 
-from ..utterance import Utterance
+from unitsel.text.utterance import Utterance
 
 #: Interval labels that mean silence in the alignments we read.
 SILENCE_LABELS = frozenset({"", "sil", "sp", "spn", "[sil]", "<eps>", "sil0", "silence", "pau",

@@ -7,10 +7,10 @@ time / 1000 at 25 fps) and ``sil`` or ``sp`` for silence::
     17750 22500 bin
     22500 27000 blue
 
-Reading: each word becomes its phones (:func:`unitsel.phonetics.english.pronounce`, with GRID's
+Reading: each word becomes its phones (:func:`unitsel.text.english.pronounce`, with GRID's
 letter names: its letter words are spoken as letter names, "z" as "zed"), and the word's interval
 is divided among its phones in proportion to their mean durations
-(:meth:`unitsel.durations.DurationModel.split`), so the first phone starts and the last phone
+(:meth:`unitsel.text.durations.DurationModel.split`), so the first phone starts and the last phone
 ends exactly at the file's word times. Silence intervals become ``sil`` units; adjacent silences
 (``sil`` then ``sp``) merge into one, and a gap between intervals (or before the first) is
 silence too. Writing goes the other way at word level: one line per word of
@@ -22,12 +22,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..durations import DurationModel
-from ..errors import AlignmentError, PronunciationError
-from ..phonetics.english import GRID_LETTER_NAMES, pronounce
-from ..phonetics.inventory import SIL, Language, get_language
-from ..utterance import TimedUnit, Utterance, Word
-from .base import AlignmentFormat, is_silence
+from unitsel.alignment.base import AlignmentFormat, is_silence
+from unitsel.errors import AlignmentError, PronunciationError
+from unitsel.text.durations import DurationModel
+from unitsel.text.english import GRID_LETTER_NAMES, pronounce
+from unitsel.text.inventory import SIL, Language, get_language
+from unitsel.text.utterance import TimedUnit, Utterance, Word
 
 #: Time units per second in GRID alignments.
 TICKS_PER_SECOND = 25000

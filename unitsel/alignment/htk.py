@@ -29,11 +29,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from ..errors import AlignmentError
-from ..phonetics.inventory import get_language
-from ..utterance import Utterance
-from .base import AlignmentFormat
-from .labels import (
+from unitsel.alignment.base import AlignmentFormat
+from unitsel.alignment.labels import (
     PHONE_SETS,
     PhoneInterval,
     check_intervals,
@@ -41,6 +38,9 @@ from .labels import (
     phones_to_units,
     unit_label,
 )
+from unitsel.errors import AlignmentError
+from unitsel.text.inventory import get_language
+from unitsel.text.utterance import Utterance
 
 #: HTK time units per second (100 ns).
 HTK_UNITS_PER_SECOND = 10_000_000

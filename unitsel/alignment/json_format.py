@@ -29,7 +29,7 @@ Fields
         for is an error.
     ``units``
         The timed units in time order, at least one. Each has ``label`` — a unit of the
-        language's inventory (``unitsel.phonetics.inventory``: Mandarin ``zh``, ``iii``,
+        language's inventory (``unitsel.text.inventory``: Mandarin ``zh``, ``iii``,
         ``uei``, ``v`` for ü, ``ii`` for the -i after z/c/s, ``iii`` after zh/ch/sh/r; English
         ``AH`` without stress digits; ``sil`` for silence) — and ``start`` and ``end`` in
         seconds (numbers, ``0 <= start <= end``; a unit starts no earlier than the previous one
@@ -53,11 +53,11 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ..errors import AlignmentError
-from ..phonetics.inventory import LANGUAGES, UnitKind, get_language
-from ..utterance import TimedUnit, Utterance, Word
-from .base import AlignmentFormat
-from .labels import TIME_TOLERANCE
+from unitsel.alignment.base import AlignmentFormat
+from unitsel.alignment.labels import TIME_TOLERANCE
+from unitsel.errors import AlignmentError
+from unitsel.text.inventory import LANGUAGES, UnitKind, get_language
+from unitsel.text.utterance import TimedUnit, Utterance, Word
 
 FORMAT_NAME = "unitsel-utterance"
 VERSION = 1

@@ -18,7 +18,7 @@ Mandarin, pinyin phones (``phone_set="pinyin"``: charsiu, MFA ``mandarin_pinyin`
     - a bare final with no initial before it is a zero-initial syllable (``ui2`` for 为 wei2 is
       the final ``uei``); ``ii``/``iii`` are taken as written;
     - a whole syllable in one interval (``zhong1``, ``wei2``, ``huar1``) is parsed by
-      :func:`unitsel.phonetics.pinyin.parse_syllable` and its interval split among its units
+      :func:`unitsel.text.pinyin.parse_syllable` and its interval split among its units
       in proportion to their mean durations (``DurationModel("zh").split``);
     - the tone digit (1–5) goes on the final; no digit means the tone is unknown (``None``).
 
@@ -68,12 +68,12 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from ..durations import DurationModel
-from ..errors import AlignmentError, TextError
-from ..phonetics.inventory import SIL, ZH_FINALS, ZH_INITIALS, Language, UnitKind, get_language
-from ..phonetics.pinyin import parse_syllable
-from ..utterance import TimedUnit, Utterance, Word
-from .base import is_silence
+from unitsel.alignment.base import is_silence
+from unitsel.errors import AlignmentError, TextError
+from unitsel.text.durations import DurationModel
+from unitsel.text.inventory import SIL, ZH_FINALS, ZH_INITIALS, Language, UnitKind, get_language
+from unitsel.text.pinyin import parse_syllable
+from unitsel.text.utterance import TimedUnit, Utterance, Word
 
 #: Intervals closer than this (seconds) are treated as touching; overlaps up to it are snapped.
 TIME_TOLERANCE = 1e-6

@@ -33,11 +33,8 @@ from praatio.data_classes.interval_tier import IntervalTier
 from praatio.data_classes.textgrid import Textgrid
 from praatio.utilities import textgrid_io
 
-from ..errors import AlignmentError
-from ..phonetics.inventory import get_language
-from ..utterance import Utterance, Word
-from .base import AlignmentFormat, is_silence
-from .labels import (
+from unitsel.alignment.base import AlignmentFormat, is_silence
+from unitsel.alignment.labels import (
     PHONE_SETS,
     PhoneInterval,
     check_intervals,
@@ -45,6 +42,9 @@ from .labels import (
     phones_to_units,
     unit_label,
 )
+from unitsel.errors import AlignmentError
+from unitsel.text.inventory import get_language
+from unitsel.text.utterance import Utterance, Word
 
 PHONE_TIER = "phones"
 WORD_TIER = "words"

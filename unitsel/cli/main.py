@@ -1,0 +1,237 @@
+"""The ``unitsel`` command line.
+
+Subcommands are small functions over the library API. A mistake in the user's input raises a
+:class:`~unitsel.errors.UnitselError`; :func:`main` prints its message (no traceback) and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from unitsel import __version__
+from unitsel.cli.synth import add_synth_command
+from unitsel.errors import UnitselError
+from unitsel.text.utterance import Utterance
+
+SAMPLE_SENTENCE = "你好，欢迎使用视觉语音合成。"
+
+
+def _add_units(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "units",
+        help="print the timed target units of a text or an alignment",
+        description="Print or write the timed target units (with viseme classes and context) "
+        "of TEXT, or of an alignment file with --alignment.",
+    )
+    p.add_argument("text", nargs="?", help="Mandarin (Hanzi or tone-numbered pinyin) or English")
+    p.add_argument("--alignment", metavar="FILE", help="read units from an alignment instead")
+    p.add_argument("--lang", choices=("zh", "en"), default=None,
+                   help="language (default: zh; en for GRID .align files)")
+    p.add_argument("--rate", type=float, default=1.0,
+                   help="speaking-rate factor for text input (2 = twice as fast)")
+    p.add_argument("--format", choices=("table", "json", "textgrid"), default="table")
+    p.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")
+    p.set_defaults(run=_run_units)
+
+
+def _utterance_from_args(args: argparse.Namespace) -> Utterance:
+    if args.alignment and args.text:
+        raise UnitselError("give either TEXT or --alignment FILE, not both")
+    if args.alignment:
+        from unitsel.alignment import read_alignment
+
+        # GRID .align files are English by definition; everything else defaults to Mandarin.
+        lang = args.lang or ("en" if str(args.alignment).lower().endswith(".align") else "zh")
+        return read_alignment(args.alignment, lang)
+    if args.text is None:
+        raise UnitselError("give a TEXT to convert (or --alignment FILE); "
+                           f"for example: unitsel units \"{SAMPLE_SENTENCE}\"")
+    from unitsel.text import text_to_utterance
+
+    if not args.rate > 0:
+        raise UnitselError(f"--rate must be a positive number, got {args.rate}")
+    return text_to_utterance(args.text, args.lang or "zh", rate=args.rate)
+
+
+def _run_units(args: argparse.Namespace) -> int:
+    utterance = _utterance_from_args(args)
+    if args.format == "table":
+        _emit(args.output, utterance.describe() + "\n")
+    elif args.format == "json":
+        _emit(args.output, json.dumps(utterance.to_dict(), ensure_ascii=False, indent=1) + "\n")
+    else:
+        from unitsel.alignment.textgrid import write_textgrid
+
+        if args.output:
+            _atomic_write(Path(args.output), lambda tmp: write_textgrid(utterance, tmp))
+        else:
+            with tempfile.TemporaryDirectory() as d:
+                tmp = Path(d) / "units.TextGrid"
+                write_textgrid(utterance, tmp)
+                sys.stdout.write(tmp.read_text(encoding="utf-8"))
+    return 0
+
+
+def _emit(output: str | None, text: str) -> None:
+    if output:
+        _atomic_write(Path(output), lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    else:
+        sys.stdout.write(text)
+
+
+def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """Write through a temporary file in the same folder and rename when complete."""
+    if path.parent and not path.parent.exists():
+        raise UnitselError(f"{path}: the folder {path.parent} does not exist")
+    from unitsel.files import temporary_file
+
+    try:
+        tmp = temporary_file(path)
+    except OSError as error:
+        raise UnitselError(f"{path}: cannot write there ({error.strerror or error})") from None
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _add_select(sub: argparse._SubParsersAction) -> None:
+    from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT
+
+    p = sub.add_parser(
+        "select",
+        help="choose one corpus clip per target unit (the unit-selection search)",
+        description="Choose one clip of CORPUS for every target unit of TEXT (times from the "
+        "corpus's fitted duration model) or of an alignment file, minimising "
+        "alpha*VD + (1-alpha)*SD (+ gamma*duration + w_b*backoff). Prints a summary; --explain "
+        "prints the table of choices, --json the whole selection.",
+    )
+    p.add_argument("text", nargs="?", help="the sentence (in the corpus's language)")
+    p.add_argument("-c", "--corpus", required=True, metavar="CORPUS",
+                   help="corpus directory (written by `corpus-tools build`)")
+    p.add_argument("--alignment", metavar="FILE", help="read the target units from an alignment")
+    p.add_argument("--lang", choices=("zh", "en"), default=None,
+                   help="language of the input (default: the corpus's)")
+    p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
+                   help=f"context weight in [0, 1] (default {DEFAULT_ALPHA})")
+    p.add_argument("--gamma", type=float, default=0.0,
+                   help="weight of the duration term, >= 0 (default 0: the seed's cost)")
+    p.add_argument("--backoff-weight", type=float, default=DEFAULT_BACKOFF_WEIGHT,
+                   metavar="W", help="weight of the backoff penalty, >= 0 "
+                   f"(default {DEFAULT_BACKOFF_WEIGHT})")
+    p.add_argument("--prune", type=int, default=None, metavar="K",
+                   help="search only the K lowest target costs per column (default: exact)")
+    p.add_argument("--hardness", choices=("corpus", "default"), default="corpus",
+                   help="hardness: estimated on the corpus, or the inventory defaults")
+    p.add_argument("--trees", choices=("corpus", "default"), default="corpus",
+                   help="confusion trees: clustered on the corpus, or the static-viseme ones")
+    p.add_argument("--rate", type=float, default=1.0,
+                   help="speaking-rate factor for text input (2 = twice as fast)")
+    shown = p.add_mutually_exclusive_group()
+    shown.add_argument("--explain", action="store_true", help="print the table of choices")
+    shown.add_argument("--json", action="store_true", help="print the selection as JSON")
+    p.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")
+    p.set_defaults(run=_run_select)
+
+
+def _run_select(args: argparse.Namespace) -> int:
+    from unitsel.corpus import Corpus
+    from unitsel.select.selection import select_units
+
+    if args.alignment and args.text:
+        raise UnitselError("give either TEXT or --alignment FILE, not both")
+    if not args.alignment and args.text is None:
+        raise UnitselError("give a TEXT to select clips for (or --alignment FILE)")
+    with Corpus.open(args.corpus) as corpus:
+        lang = args.lang or corpus.language
+        if args.alignment:
+            from unitsel.alignment import read_alignment
+
+            utterance = read_alignment(args.alignment, lang)
+        else:
+            from unitsel.text import text_to_utterance
+
+            if not args.rate > 0:
+                raise UnitselError(f"--rate must be a positive number, got {args.rate}")
+            # The corpus's fitted durations; another language's input fails in select_units
+            # with a message naming both languages.
+            model = corpus.duration_model if lang == corpus.language else None
+            utterance = text_to_utterance(args.text, lang, rate=args.rate, model=model)
+        try:
+            selection = select_units(
+                corpus, utterance, alpha=args.alpha, gamma=args.gamma,
+                backoff_weight=args.backoff_weight, prune_to=args.prune,
+                hardness=args.hardness, trees=args.trees)
+        except UnitselError:
+            raise
+        except ValueError as error:  # weights or --prune out of range
+            message = str(error).replace("or None for the exact search",
+                                         "or leave --prune out for the exact search")
+            for name, flag in (("alpha", "--alpha"), ("gamma", "--gamma"),
+                               ("backoff_weight", "--backoff-weight"), ("prune_to", "--prune")):
+                if message.startswith(f"{name}="):  # name the option the user typed
+                    message = f"{flag} {message[len(name) + 1:]}"
+                    break
+            raise UnitselError(message) from None
+    if args.json:
+        text = json.dumps(selection.to_dict(), ensure_ascii=False, indent=1)
+    elif args.explain:
+        text = selection.explain()
+    else:
+        text = selection.summary()
+    _emit(args.output, text + "\n")
+    return 0
+
+
+def _add_plugin_commands(sub: argparse._SubParsersAction) -> None:
+    """Commands other packages add through the ``unitsel.commands`` entry point group: each
+    entry is a function that registers a subcommand. ``unitsel say`` comes from corpus_tools
+    this way, since it builds the demo corpus and unitsel never imports corpus_tools."""
+    from importlib.metadata import entry_points
+
+    for entry in sorted(entry_points(group="unitsel.commands"), key=lambda e: e.name):
+        try:
+            register = entry.load()
+        except ImportError:  # a plugin whose package is not installed
+            continue
+        register(sub)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="unitsel",
+        description="Unit-selection visual speech synthesis: make a recorded speaker say new "
+        "sentences.",
+    )
+    parser.add_argument("--version", action="version", version=f"unitsel {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_units(sub)
+    _add_select(sub)
+    add_synth_command(sub)
+    _add_plugin_commands(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "run", None):
+        parser.print_help()
+        return 2
+    try:
+        return args.run(args)
+    except UnitselError as error:
+        print(f"unitsel {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("unitsel: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0

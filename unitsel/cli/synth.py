@@ -1,0 +1,180 @@
+"""``unitsel synth``: text or an alignment (+ audio) → lip-synced video of the corpus speaker.
+
+Registered on the ``unitsel`` command by :func:`add_synth_command`.
+
+Cue export hook
+    The result's mouth track (``SynthesisResult.cues``, a
+    :class:`unitsel.export.track.MouthTrack`) is what the cue exporters write. When the
+    package ``unitsel.export`` provides ``add_cue_arguments(parser)`` (adding ``--cues FILE
+    --cues-format NAME``) and ``write_requested_cues(args, track)`` (writing the files asked
+    for, returning their paths), ``unitsel synth`` offers those options and writes the cues
+    after the video is saved. Nothing needs registering.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from unitsel.errors import UnitselError
+
+
+def cue_exporters() -> tuple[Callable | None, Callable | None]:
+    """``(add_cue_arguments, write_requested_cues)`` of ``unitsel.export``, where it has them
+    (module docstring)."""
+    try:
+        from unitsel import export as exporters
+    except ImportError:
+        return None, None
+    return (getattr(exporters, "add_cue_arguments", None),
+            getattr(exporters, "write_requested_cues", None))
+
+
+def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``unitsel synth`` to the ``unitsel`` subcommands; returns its parser."""
+    from unitsel.render.composite import BLENDS
+    from unitsel.select.costs import DEFAULT_ALPHA
+
+    p = subparsers.add_parser(
+        "synth",
+        help="make a video of the corpus speaker saying TEXT or an aligned recording",
+        description="Synthesise a lip-synced video of the corpus speaker: from TEXT (spoken by "
+        "espeak-ng, or timed by the corpus's duration model with --no-audio), or from an "
+        "alignment file with its --audio. Writes an H.264 mp4 (with AAC audio when there is "
+        "sound) or PNG frames with --frames.",
+    )
+    p.add_argument("text", nargs="?", help="the sentence, in the corpus's language")
+    p.add_argument("-c", "--corpus", metavar="CORPUS",
+                   help="corpus directory (written by `corpus-tools build`); not needed with "
+                   "--method dvm")
+    p.add_argument("--method", choices=("unitsel", "dvm"), default="unitsel",
+                   help="unitsel: unit selection from the corpus (default); dvm: the seed's "
+                   "parametric WB-DVM on the built-in demo speaker (the baseline)")
+    p.add_argument("-o", "--output", metavar="OUT.mp4", help="the video to write")
+    p.add_argument("--alignment", metavar="FILE",
+                   help="timed units to follow (TextGrid, .lab, .json, GRID .align)")
+    p.add_argument("--audio", metavar="FILE",
+                   help="sound to mux: wav, mp3, flac, or a video's audio track")
+    p.add_argument("--fit-audio", action="store_true",
+                   help="pad or trim audio much shorter or longer than the alignment "
+                   "(otherwise an error)")
+    p.add_argument("--no-audio", action="store_true",
+                   help="for TEXT: time the units with the duration model, no sound")
+    p.add_argument("--lang", choices=("zh", "en"), default=None,
+                   help="language of the input (default: the corpus's)")
+    p.add_argument("--rate", type=float, default=1.0,
+                   help="speaking-rate factor for TEXT (2 = twice as fast)")
+    p.add_argument("--fps", type=float, default=None,
+                   help="output frame rate (default: the corpus's)")
+    p.add_argument("--morph-frames", type=int, default=2, metavar="N",
+                   help="frames each side of a join over which the mouth is morphed "
+                   "(default 2; 0 = hard cuts)")
+    p.add_argument("--blend", choices=BLENDS, default="feather",
+                   help="how the lower face is blended in (default feather)")
+    p.add_argument("--background", metavar="FILE",
+                   help="photo or video of the speaker to composite onto (default: a still "
+                   "stretch of a corpus recording)")
+    p.add_argument("--frames", metavar="DIR",
+                   help="write PNG frames (and audio.wav) into DIR instead of an mp4")
+    p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
+                   help=f"selection context weight in [0, 1] (default {DEFAULT_ALPHA})")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_cue_arguments, _export = cue_exporters()
+    if add_cue_arguments is not None:
+        add_cue_arguments(p)
+    p.set_defaults(run=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``unitsel synth`` (see :func:`add_synth_command`)."""
+    check_synth_args(args)
+    if args.method == "dvm":
+        from unitsel.parametric.synthesizer import ParametricSynthesizer
+
+        if args.corpus:
+            raise UnitselError("--method dvm renders the demo speaker: leave out -c CORPUS")
+        return synthesize_and_save(ParametricSynthesizer(args.lang or "zh", fps=args.fps),
+                                   args, "synth")
+    if not args.corpus:
+        raise UnitselError("give the corpus to draw from with -c CORPUS (or --method dvm)")
+    return synthesize_from_corpus(args.corpus, args, "synth", fps=args.fps,
+                                  morph_frames=args.morph_frames, blend=args.blend,
+                                  background=args.background)
+
+
+def synthesize_from_corpus(corpus_path, args: argparse.Namespace, command: str,
+                           **options) -> int:
+    """Open the corpus, synthesise and save what ``args`` ask for with a
+    :class:`~unitsel.synthesizer.Synthesizer` (``options`` beyond ``args.alpha``), close."""
+    from unitsel.corpus import Corpus
+    from unitsel.synthesizer import Synthesizer
+
+    with Corpus.open(corpus_path) as corpus:
+        synthesizer = Synthesizer(corpus, alpha=args.alpha, **options)
+        try:
+            return synthesize_and_save(synthesizer, args, command)
+        finally:
+            synthesizer.close()
+
+
+def check_synth_args(args: argparse.Namespace) -> None:
+    """Mistakes in the options of ``synth``/``say``, found before any work; the output path
+    is checked too."""
+    from unitsel.media.encode import check_frames_dir, check_video_path
+
+    if getattr(args, "alignment", None) and args.text:
+        raise UnitselError("give either TEXT or --alignment FILE, not both")
+    if not getattr(args, "alignment", None) and args.text is None:
+        raise UnitselError("give a TEXT to say, or --alignment FILE (with --audio FILE)")
+    if args.output and args.frames:
+        raise UnitselError("give either -o OUT.mp4 or --frames DIR, not both")
+    if not args.output and not args.frames:
+        raise UnitselError("give the video to write with -o OUT.mp4 (or --frames DIR)")
+    if args.no_audio and getattr(args, "audio", None):
+        raise UnitselError("--no-audio and --audio contradict each other; give one")
+    if not 0.0 <= args.alpha <= 1.0:
+        raise UnitselError(f"--alpha must be in [0, 1], got {args.alpha}")
+    if args.output:
+        check_video_path(args.output)
+    else:
+        check_frames_dir(args.frames)
+
+
+def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> int:
+    """Synthesise what ``args`` ask for, save it with a progress bar, write the requested cue
+    files, and print the one-line summary."""
+    result = synthesizer.synthesize(
+        text=args.text, alignment=getattr(args, "alignment", None),
+        audio=getattr(args, "audio", None), lang=args.lang, no_audio=args.no_audio,
+        fit_audio=getattr(args, "fit_audio", False), rate=args.rate)
+    for note in result.notes:
+        print(f"unitsel {command}: note: {note}", file=sys.stderr)
+    bar = _progress(result.n_frames, args.quiet)
+    try:
+        result.save(args.output, frames_dir=args.frames,
+                    progress=None if bar is None else lambda n: bar.update(1))
+    finally:
+        if bar is not None:
+            bar.close()
+    _add, write_cues = cue_exporters()
+    written = write_cues(args, result.cues) if write_cues is not None else []
+    print(f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}")
+    for path in written or []:
+        print(f"cues -> {path}")
+    return 0
+
+
+def _progress(total: int, quiet: bool):
+    if quiet:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="frame", desc="rendering", file=sys.stderr,
+                dynamic_ncols=True, disable=None, leave=False)
+
+
+__all__ = ["add_synth_command", "check_synth_args", "cue_exporters", "run", "synthesize_and_save",
+           "synthesize_from_corpus"]

@@ -1,0 +1,190 @@
+"""Exports of a synthesis's mouth: cue timelines, lip parameters, MPEG-4 FAPs (DESIGN.md §1, §11).
+
+One module per format, each an :class:`~unitsel.export.base.Exporter` reading a
+:class:`~unitsel.export.track.MouthTrack`:
+
+=============  ================  ===========================================================
+name           suffix            module
+=============  ================  ===========================================================
+rhubarb-tsv    ``.tsv``          :mod:`~unitsel.export.rhubarb_tsv` (Rhubarb Lip Sync TSV)
+rhubarb-json   ``.json``         :mod:`~unitsel.export.rhubarb_json` (Rhubarb JSON)
+rhubarb-xml    ``.xml``          :mod:`~unitsel.export.rhubarb_xml` (Rhubarb XML)
+moho-dat       ``.dat``          :mod:`~unitsel.export.moho_dat` (Moho switch data)
+opentoonz-dat  ``.dat``          :mod:`~unitsel.export.moho_dat` (Preston Blair names)
+seed-visemes   ``.visemes.csv``  :mod:`~unitsel.export.seed_visemes` (static viseme ids)
+lip-csv        ``.lips.csv``     :mod:`~unitsel.export.lip_csv` (per-frame lips, landmarks)
+fap            ``.fap``          :mod:`~unitsel.export.fap` (MPEG-4 mouth FAPs)
+=============  ================  ===========================================================
+
+The Rhubarb-style formats share the unit → mouth-shape map of
+:mod:`~unitsel.export.rhubarb_shapes`. :func:`export_cues` picks a format by name or by the
+file's suffix (the longest that matches; ``.dat`` means ``moho-dat``). Adding a format is adding
+one module and listing an instance in :data:`EXPORTERS`.
+
+For a command line, :func:`add_cue_arguments` adds ``--cues FILE`` (repeatable) and
+``--cues-format NAME``; :func:`write_requested_cues` writes what they ask for::
+
+    add_cue_arguments(parser)                 # when building the subcommand
+    write_requested_cues(args, result.track)  # after the synthesis
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from unitsel.errors import UnitselError
+from unitsel.export.base import Exporter, check_track, write_atomic
+from unitsel.export.cues import cues_from_utterance, frame_cues
+from unitsel.export.fap import FapExporter
+from unitsel.export.lip_csv import LipCsvExporter
+from unitsel.export.moho_dat import MohoDatExporter, OpenToonzDatExporter
+from unitsel.export.rhubarb_json import RhubarbJsonExporter
+from unitsel.export.rhubarb_tsv import RhubarbTsvExporter
+from unitsel.export.rhubarb_xml import RhubarbXmlExporter
+from unitsel.export.seed_visemes import SeedVisemesExporter
+from unitsel.export.track import MouthCue, MouthTrack
+
+#: Every known format by name, in the order listed to users.
+EXPORTERS: dict[str, Exporter] = {
+    e.name: e
+    for e in (RhubarbTsvExporter(), RhubarbJsonExporter(), RhubarbXmlExporter(),
+              MohoDatExporter(), OpenToonzDatExporter(), SeedVisemesExporter(),
+              LipCsvExporter(), FapExporter())
+}
+
+
+def exporter_names() -> list[str]:
+    """Names of the known formats."""
+    return list(EXPORTERS)
+
+
+def _known() -> str:
+    return "; ".join(f"{e.name} ({e.suffix})" for e in EXPORTERS.values())
+
+
+def get_exporter(name: str) -> Exporter:
+    """The format called ``name`` (case-insensitive).
+
+    Raises
+    ------
+    UnitselError
+        For an unknown name, listing the known formats.
+    """
+    exporter = EXPORTERS.get(name.strip().lower())
+    if exporter is None:
+        raise UnitselError(f"unknown cue format {name!r}; known formats: {_known()}")
+    return exporter
+
+
+def exporter_for_path(path: str | os.PathLike) -> Exporter:
+    """The format whose suffix ends ``path``'s name (the longest match; first listed on a tie).
+
+    Raises
+    ------
+    UnitselError
+        When no suffix matches, listing the known formats.
+    """
+    name = Path(path).name.lower()
+    matches = [e for e in EXPORTERS.values() if name.endswith(e.suffix)]
+    if not matches:
+        raise UnitselError(f"{path}: cannot tell the cue format from the file name; use one of "
+                           f"the suffixes or name the format: {_known()}")
+    longest = max(len(e.suffix) for e in matches)
+    return next(e for e in matches if len(e.suffix) == longest)
+
+
+def export_cues(track: MouthTrack, path: str | os.PathLike, format: str | None = None, *,
+                sound_file: str | os.PathLike | None = None) -> Path:
+    """Write ``track`` to ``path`` in ``format`` (a name from :func:`exporter_names`), else in
+    the format of the file's suffix; atomically.
+
+    Parameters
+    ----------
+    track : MouthTrack
+    path : str or PathLike
+    format : str, optional
+    sound_file : str or PathLike, optional
+        The audio the cues belong to (recorded by the Rhubarb JSON/XML metadata, names the FAP
+        header).
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    UnitselError
+        For an unknown format or suffix (listing the known formats), a malformed track, or a
+        file that cannot be written.
+    """
+    exporter = get_exporter(format) if format is not None else exporter_for_path(path)
+    exporter.export(track, path, sound_file=sound_file)
+    return Path(path)
+
+
+def add_cue_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--cues FILE`` (repeatable) and ``--cues-format NAME`` to a subcommand."""
+    group = parser.add_argument_group("mouth cues and lip parameters")
+    group.add_argument(
+        "--cues", metavar="FILE", action="append", default=None,
+        help="also write the mouth timeline/parameters to FILE, in the format its suffix "
+        "names (repeat for several files): " + _known(),
+    )
+    group.add_argument(
+        "--cues-format", metavar="NAME", default=None,
+        help=f"format of the --cues file when its suffix does not say: "
+        f"{', '.join(exporter_names())}",
+    )
+
+
+def write_requested_cues(args: argparse.Namespace, track: MouthTrack, *,
+                         sound_file: str | os.PathLike | None = None) -> list[Path]:
+    """Write the files asked for by :func:`add_cue_arguments` options.
+
+    ``sound_file`` defaults to ``args.audio`` when the subcommand has that option.
+
+    Returns
+    -------
+    list of Path
+        The files written (empty without ``--cues``).
+
+    Raises
+    ------
+    UnitselError
+        For ``--cues-format`` without ``--cues`` or with several ``--cues``, an unknown format
+        or suffix, or a file that cannot be written.
+    """
+    paths = getattr(args, "cues", None) or []
+    fmt = getattr(args, "cues_format", None)
+    if fmt is not None and not paths:
+        raise UnitselError("--cues-format needs a --cues FILE to write")
+    if fmt is not None and len(paths) > 1:
+        raise UnitselError("--cues-format applies to one --cues file; with several, let each "
+                           "file's suffix name its format")
+    exporters = [get_exporter(fmt) if fmt is not None else exporter_for_path(p) for p in paths]
+    if sound_file is None:
+        sound_file = getattr(args, "audio", None)
+    for exporter, path in zip(exporters, paths, strict=True):
+        exporter.export(track, path, sound_file=sound_file)
+    return [Path(p) for p in paths]
+
+
+__all__ = [
+    "EXPORTERS",
+    "Exporter",
+    "MouthCue",
+    "MouthTrack",
+    "add_cue_arguments",
+    "check_track",
+    "cues_from_utterance",
+    "export_cues",
+    "exporter_for_path",
+    "exporter_names",
+    "frame_cues",
+    "get_exporter",
+    "write_atomic",
+    "write_requested_cues",
+]

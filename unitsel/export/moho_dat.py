@@ -1,0 +1,93 @@
+"""Moho / OpenToonz switch data (``rhubarb --exportFormat dat``).
+
+Checked against ``rhubarb/src/exporters/dat-exporter.cpp`` and the "Moho and OpenToonz" part of
+Rhubarb's ``README.adoc`` (DanielSWolf/rhubarb-lip-sync): a ``MohoSwitch1`` line, then
+``frame shape`` lines where each key switches the mouth layer to ``shape`` from that frame on;
+frames are numbered from 1 (Rhubarb: ``1 + int(fps * time)``); the last line switches to the
+idle shape after the end of the speech. For example::
+
+    MohoSwitch1
+    1 X
+    3 D
+    8 C
+    12 X
+
+We use the track's frame rate (Rhubarb's ``--datFrameRate``, 24 by default), so a key falls on
+the frame of our rendered video that shows the shape. Each frame shows the shape that covers
+most of its time (ties: the earlier), so a shape shorter than a frame may not appear; Rhubarb
+instead keeps whichever cue starts first in a frame. Shape names are Rhubarb's letters (Moho);
+``opentoonz-dat`` writes the Preston Blair names (MBP, etc, E, AI, O, U, FV, L, rest), which
+OpenToonz needs (``--datUsePrestonBlair``).
+Shapes come from :mod:`unitsel.export.rhubarb_shapes` (DESIGN.md §1).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+from unitsel.export.base import Exporter
+from unitsel.export.rhubarb_shapes import (
+    PRESTON_BLAIR_NAMES,
+    ShapeCue,
+    shape_timeline,
+    to_shape_set,
+)
+from unitsel.export.track import MouthTrack
+
+_EPS = 1e-6
+
+
+def frame_shapes(timeline: list[ShapeCue], fps: float) -> list[str]:
+    """The shape each frame ``[i / fps, (i + 1) / fps)`` shows: the one covering most of it."""
+    end = timeline[-1].end
+    n_frames = max(0, math.ceil(end * fps - _EPS))
+    shapes: list[str] = []
+    k = 0
+    for i in range(n_frames):
+        lo, hi = i / fps, min((i + 1) / fps, end)
+        while k < len(timeline) - 1 and timeline[k].end <= lo + _EPS:
+            k += 1
+        best, best_overlap = timeline[k].shape, -1.0
+        j = k
+        while j < len(timeline) and timeline[j].start < hi - _EPS:
+            overlap = min(hi, timeline[j].end) - max(lo, timeline[j].start)
+            if overlap > best_overlap + _EPS:
+                best, best_overlap = timeline[j].shape, overlap
+            j += 1
+        shapes.append(best)
+    return shapes
+
+
+def switch_keys(track: MouthTrack) -> list[tuple[int, str]]:
+    """``(frame, shape)`` keys, frames from 1, ending with the idle shape after the speech."""
+    timeline = shape_timeline(track)
+    keys: list[tuple[int, str]] = []
+    for i, shape in enumerate(frame_shapes(timeline, track.fps)):
+        if not keys or keys[-1][1] != shape:
+            keys.append((i + 1, shape))
+    last = 1 + math.floor(track.fps * timeline[-1].end + _EPS)
+    if keys and last <= keys[-1][0]:
+        last = keys[-1][0] + 1
+    keys.append((last, to_shape_set("X")))
+    return keys
+
+
+class MohoDatExporter(Exporter):
+    name = "moho-dat"
+    suffix = ".dat"
+    description = "Moho switch data (MohoSwitch1, frame shape), shapes A-H and X"
+    shape_names: dict[str, str] | None = None
+
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
+        names = self.shape_names or {}
+        lines = ["MohoSwitch1"]
+        lines += [f"{frame} {names.get(shape, shape)}" for frame, shape in switch_keys(track)]
+        return "\n".join(lines) + "\n"
+
+
+class OpenToonzDatExporter(MohoDatExporter):
+    name = "opentoonz-dat"
+    suffix = ".dat"
+    description = "Moho/OpenToonz switch data with Preston Blair shape names (MBP, etc, AI, ...)"
+    shape_names = PRESTON_BLAIR_NAMES

@@ -1,0 +1,529 @@
+"""Encode: H.264 mp4 with AAC audio through PyAV, or PNG frames (DESIGN.md §5.5).
+
+Video
+    libx264, ``yuv420p``, preset ``veryfast``, CRF 20 (:data:`VIDEO_OPTIONS`; one encoder
+    thread below :data:`THREADED_ENCODE_PIXELS`), the frame rate as an exact fraction (29.97 →
+    30000/1001), ``+faststart`` so players can start before the whole file has arrived. RGB is
+    converted to BT.601 limited-range yuv420p with OpenCV (what swscale does, in half the
+    time). yuv420p needs an even width and height: an odd last column or row is cropped.
+    x264's output can differ in a few bits from run to run on the same frames (seen on this
+    project's machines even on one thread); the pictures are the same to the eye.
+
+Audio
+    Any file FFmpeg reads (wav, mp3, flac, m4a, or the audio track of a video) or samples in
+    memory (:class:`AudioTrack`), decoded and resampled with PyAV to 48 kHz (mono stays mono,
+    more channels become stereo) and encoded as AAC (:data:`AUDIO_BITRATE`,
+    :data:`AUDIO_OPTIONS`). The track is cut or
+    padded with silence to exactly the video's length (the caller decides whether a difference
+    is acceptable).
+
+Streaming and atomic output
+    Frames and audio are pulled one at a time and muxed as they come (the audio is kept up with
+    the video), so memory does not grow with the length. The file is written under a temporary
+    name next to the output (``.NAME.XXXX.part``) and renamed over it only when complete; on any
+    error or interruption the partial file is removed. ``frames_dir`` output goes through a
+    temporary folder the same way.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+import time
+import wave
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from unitsel.errors import UnitselError
+from unitsel.files import temporary_file, temporary_folder
+
+VIDEO_CODEC = "libx264"
+VIDEO_OPTIONS = {"preset": "veryfast", "crf": "20"}
+THREADED_ENCODE_PIXELS = 640 * 360
+"""Frames smaller than this are encoded on one x264 thread: the renderer's thread fills the
+other core, and on 2 cores a single encoder thread beside it gave ~20 % more frames/s than
+x264's own frame threads (``benchmarks/bench_render.py``)."""
+PIXEL_FORMAT = "yuv420p"
+AUDIO_RATE = 48000
+AUDIO_BITRATE = 128000
+AUDIO_OPTIONS = {"aac_coder": "fast"}
+"""FFmpeg's AAC encoder with its fast coder: ~2.5x faster than the default two-loop search,
+transparent for speech at 128 kb/s."""
+VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov")
+FRAME_PATTERN = "frame_{:06d}.png"
+AUDIO_FILE = "audio.wav"
+_READ_SAMPLES = 4096  # samples per chunk for in-memory audio
+
+
+# --- audio -----------------------------------------------------------------------------------
+
+
+def _layout_for(channels: int) -> str:
+    return "mono" if channels <= 1 else "stereo"
+
+
+class AudioTrack:
+    """Audio to mux: a media file's first audio stream, or samples in memory.
+
+    Use :meth:`from_file` or :meth:`from_samples`. :attr:`duration` is exact (a file is decoded
+    once to count its samples, which also finds damaged files before any video is made).
+
+    Attributes
+    ----------
+    duration : float
+        Seconds.
+    channels : int
+        1 or 2 (what is encoded).
+    source : str
+        The file, or ``"samples"``.
+    """
+
+    def __init__(self, source: str, duration: float, channels: int,
+                 chunks: Callable[[], Iterator[np.ndarray]]):
+        self.source = source
+        self.duration = float(duration)
+        self.channels = int(channels)
+        self._chunks = chunks
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> AudioTrack:
+        """The first audio stream of ``path`` (wav, mp3, flac, a video's audio, ...).
+
+        Raises
+        ------
+        UnitselError
+            Missing or unreadable file, no audio stream, or no decodable sample.
+        """
+        import av
+
+        path = Path(path)
+        if not path.is_file():
+            raise UnitselError(f"{path}: no such audio file")
+        try:
+            with av.open(str(path)) as container:
+                if not container.streams.audio:
+                    raise UnitselError(f"{path}: has no audio stream; give a wav, mp3 or flac "
+                                       "file, or a video with sound")
+                stream = container.streams.audio[0]
+                channels = min(2, max(1, int(stream.codec_context.channels or 1)))
+                samples = 0
+                rate = None
+                for frame in container.decode(stream):
+                    samples += frame.samples
+                    rate = frame.sample_rate
+        except av.FFmpegError as error:
+            raise UnitselError(f"{path}: not a readable audio file ({error}); give a wav, mp3 "
+                               "or flac file, or a video with sound") from None
+        if not samples or not rate:
+            raise UnitselError(f"{path}: the audio stream has no decodable samples")
+        duration = samples / rate
+
+        def chunks() -> Iterator[np.ndarray]:
+            layout = _layout_for(channels)
+            resampler = av.AudioResampler(format="fltp", layout=layout, rate=AUDIO_RATE)
+            try:
+                with av.open(str(path)) as container:
+                    for frame in container.decode(container.streams.audio[0]):
+                        frame.pts = None
+                        for out in resampler.resample(frame):
+                            yield out.to_ndarray().reshape(channels, -1)
+                for out in resampler.resample(None):
+                    yield out.to_ndarray().reshape(channels, -1)
+            except av.FFmpegError as error:
+                raise UnitselError(f"{path}: decoding the audio failed ({error}); the file has "
+                                   "changed or is damaged") from None
+
+        return cls(str(path), duration, channels, chunks)
+
+    @classmethod
+    def from_samples(cls, samples: np.ndarray, sample_rate: int) -> AudioTrack:
+        """Samples in memory: ``(N,)`` mono or ``(N, C)``, float in [-1, 1] or int16."""
+        import av
+
+        data = np.asarray(samples)
+        if data.dtype.kind in "iu":
+            data = data.astype(np.float32) / float(np.iinfo(data.dtype).max)
+        data = data.astype(np.float32, copy=False)
+        if data.ndim == 1:
+            data = data[:, None]
+        if data.ndim != 2 or not len(data) or not sample_rate > 0:
+            raise UnitselError("audio samples must be a non-empty (N,) or (N, channels) array "
+                               "with a positive sample rate")
+        channels = 1 if data.shape[1] == 1 else 2
+        planar = np.ascontiguousarray(data[:, :channels].T)
+
+        def chunks() -> Iterator[np.ndarray]:
+            layout = _layout_for(channels)
+            resampler = av.AudioResampler(format="fltp", layout=layout, rate=AUDIO_RATE)
+            for start in range(0, planar.shape[1], _READ_SAMPLES):
+                piece = np.ascontiguousarray(planar[:, start:start + _READ_SAMPLES])
+                frame = av.AudioFrame.from_ndarray(piece, format="fltp", layout=layout)
+                frame.sample_rate = int(sample_rate)
+                for out in resampler.resample(frame):
+                    yield out.to_ndarray().reshape(channels, -1)
+            for out in resampler.resample(None):
+                yield out.to_ndarray().reshape(channels, -1)
+
+        return cls("samples", len(data) / float(sample_rate), channels, chunks)
+
+    def chunks(self) -> Iterator[np.ndarray]:
+        """The whole track as ``(channels, n)`` float32 chunks at :data:`AUDIO_RATE`."""
+        return self._chunks()
+
+
+class AudioFeed:
+    """An :class:`AudioTrack` handed out in pieces up to given times, cut or padded with silence
+    to exactly the times asked for (the encoder keeps the audio up with the video)."""
+
+    def __init__(self, audio: AudioTrack):
+        self.channels = audio.channels
+        self._chunks = audio.chunks()
+        self._buffer = np.zeros((audio.channels, 0), dtype=np.float32)
+        self._done = False
+        self.sent = 0
+
+    def until(self, seconds: float) -> np.ndarray | None:
+        """``(channels, n)`` samples from the previous call up to ``seconds`` (None if none)."""
+        wanted = round(seconds * AUDIO_RATE) - self.sent
+        if wanted <= 0:
+            return None
+        pieces, have = [self._buffer], self._buffer.shape[1]
+        while have < wanted and not self._done:
+            chunk = next(self._chunks, None)
+            if chunk is None:
+                self._done = True
+            else:
+                pieces.append(chunk)
+                have += chunk.shape[1]
+        if have < wanted:  # the track has ended: silence
+            pieces.append(np.zeros((self.channels, wanted - have), dtype=np.float32))
+        joined = np.concatenate(pieces, axis=1) if len(pieces) > 1 else pieces[0]
+        out, self._buffer = joined[:, :wanted], joined[:, wanted:]
+        self.sent += wanted
+        return np.ascontiguousarray(out, dtype=np.float32)
+
+
+# --- rendering ahead ---------------------------------------------------------------------------
+
+
+def render_ahead(frames: Iterable[np.ndarray], depth: int = 4) -> Iterator[np.ndarray]:
+    """``frames``, produced by a worker thread up to ``depth`` frames ahead of the consumer.
+
+    Rendering is mostly OpenCV and numpy, which release the GIL, so it runs beside the encoder
+    on a second core. An exception in the worker is raised here, at the frame it happened;
+    when the consumer stops early (error, interruption) the worker stops too.
+    """
+    import queue
+    import threading
+
+    items: queue.Queue = queue.Queue(maxsize=max(1, depth))
+    stop = threading.Event()
+    done = object()
+
+    def work() -> None:
+        try:
+            for frame in frames:
+                while not stop.is_set():
+                    try:
+                        items.put(("frame", frame), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            items.put(("end", done))
+        except BaseException as error:  # handed to the consumer, raised there
+            items.put(("error", error))
+
+    worker = threading.Thread(target=work, name="unitsel-render", daemon=True)
+    worker.start()
+    try:
+        while True:
+            kind, value = items.get()
+            if kind == "frame":
+                yield value
+            elif kind == "end":
+                return
+            else:
+                raise value
+    finally:
+        stop.set()
+        with contextlib.suppress(queue.Empty):
+            while True:
+                items.get_nowait()
+        worker.join(timeout=5.0)
+
+
+# --- output paths ------------------------------------------------------------------------------
+
+
+def _check_parent(path: Path, what: str) -> None:
+    parent = path.parent
+    if not parent.exists():
+        raise UnitselError(f"{path}: the folder {parent} does not exist; create it or write "
+                           f"the {what} elsewhere")
+    if not parent.is_dir():
+        raise UnitselError(f"{path}: {parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UnitselError(f"{path}: the folder {parent} is not writable")
+
+
+def _temporary_file(path: Path) -> Path:
+    try:
+        return temporary_file(path)
+    except OSError as error:
+        raise UnitselError(f"{path}: cannot write there ({error.strerror or error})") from None
+
+
+def _even(frame: np.ndarray) -> np.ndarray:
+    height, width = frame.shape[:2]
+    if height % 2 or width % 2:
+        frame = frame[:height - height % 2, :width - width % 2]
+    return frame
+
+
+def _rate(fps: float) -> Fraction:
+    """The frame rate as a fraction (NTSC rates exact)."""
+    for base in (24, 30, 60, 120):
+        if abs(fps - base * 1000 / 1001) < 1e-3:
+            return Fraction(base * 1000, 1001)
+    return Fraction(fps).limit_denominator(1000)
+
+
+@dataclass(frozen=True)
+class EncodeStats:
+    """What an encode wrote: frames, seconds of video, wall-clock seconds, output path."""
+
+    frames: int
+    duration: float
+    seconds: float
+    path: Path
+
+
+# --- mp4 ---------------------------------------------------------------------------------------
+
+
+def check_video_path(path: str | Path) -> Path:
+    """Raise ``UnitselError`` unless an mp4 can be written at ``path`` (before any rendering)."""
+    path = Path(path)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise UnitselError(f"{path}: the output must be an .mp4 (or .m4v, .mov) file; to write "
+                           "PNG frames give a frames folder instead")
+    if path.is_dir():
+        raise UnitselError(f"{path} is a folder; give a file name ending in .mp4")
+    _check_parent(path, "video")
+    return path
+
+
+def encode_video(
+    frames: Iterable[np.ndarray],
+    path: str | Path,
+    fps: float,
+    audio: AudioTrack | None = None,
+    on_frame: Callable[[int], None] | None = None,
+    options: dict[str, str] | None = None,
+) -> EncodeStats:
+    """Encode RGB frames (and audio) into an H.264 mp4 at ``path``, atomically.
+
+    Parameters
+    ----------
+    frames : iterable of ndarray, shape (H, W, 3), uint8
+        Pulled one at a time; all must have the size of the first.
+    path : str or Path
+        ``.mp4``, ``.m4v`` or ``.mov``; replaced only when the new file is complete.
+    fps : float
+    audio : AudioTrack, optional
+        Muxed as AAC, cut or padded with silence to the video's length.
+    on_frame : callable, optional
+        Called with the number of frames written so far, after each frame.
+    options : dict, optional
+        libx264 options replacing :data:`VIDEO_OPTIONS`.
+
+    Raises
+    ------
+    UnitselError
+        For an output that cannot be written; nothing is left behind under ``path``.
+    """
+    import av
+
+    path = check_video_path(path)
+    clock = time.perf_counter()
+    temporary = _temporary_file(path)
+    container = None
+    count = 0
+    try:
+        container = av.open(str(temporary), mode="w", format="mov" if path.suffix.lower() ==
+                            ".mov" else "mp4", options={"movflags": "+faststart"})
+        rate = _rate(float(fps))
+        video = sound = feed = None
+        for frame in frames:
+            frame = _even(np.asarray(frame))
+            if video is None:
+                height, width = frame.shape[:2]
+                if width < 2 or height < 2:
+                    raise UnitselError(f"{path}: frames of {width}x{height} pixels are too small "
+                                       "to encode")
+                video = container.add_stream(VIDEO_CODEC, rate=rate)
+                video.width, video.height = width, height
+                video.pix_fmt = PIXEL_FORMAT
+                settings = dict(VIDEO_OPTIONS if options is None else options)
+                if width * height < THREADED_ENCODE_PIXELS:
+                    settings.setdefault("threads", "1")
+                video.options = settings
+                video.codec_context.time_base = 1 / rate
+                if audio is not None:
+                    sound = container.add_stream("aac", rate=AUDIO_RATE,
+                                                 layout=_layout_for(audio.channels))
+                    sound.bit_rate = AUDIO_BITRATE
+                    sound.options = dict(AUDIO_OPTIONS)
+                    feed = AudioFeed(audio)
+            elif frame.shape[:2] != (video.height, video.width):
+                raise ValueError(f"frame {count} is {frame.shape[1]}x{frame.shape[0]}, the video "
+                                 f"{video.width}x{video.height}")
+            # OpenCV's BT.601 limited-range conversion: what swscale does for rgb24 -> yuv420p
+            # (to within chroma rounding), in less than half the time
+            yuv = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2YUV_I420)
+            picture = av.VideoFrame.from_ndarray(yuv, format=PIXEL_FORMAT)
+            picture.pts = count
+            for packet in video.encode(picture):
+                container.mux(packet)
+            count += 1
+            if feed is not None:
+                _mux_audio(container, sound, feed, feed.until(count / float(fps)))
+            if on_frame is not None:
+                on_frame(count)
+        if video is None:
+            raise UnitselError(f"{path}: no frames to encode")
+        for packet in video.encode():
+            container.mux(packet)
+        if sound is not None:
+            for packet in sound.encode():
+                container.mux(packet)
+        container.close()
+        container = None
+        os.replace(temporary, path)
+    except av.FFmpegError as error:
+        raise UnitselError(f"{path}: writing the video failed ({error})") from None
+    except OSError as error:
+        raise UnitselError(f"{path}: writing the video failed ({error.strerror or error})"
+                           ) from None
+    finally:
+        if container is not None:
+            with contextlib.suppress(Exception):
+                container.close()
+        temporary.unlink(missing_ok=True)
+    return EncodeStats(count, count / float(fps), time.perf_counter() - clock, path)
+
+
+def _mux_audio(container, stream, feed: AudioFeed, samples: np.ndarray | None) -> None:
+    import av
+
+    if samples is None or not samples.shape[1]:
+        return
+    layout = _layout_for(samples.shape[0])
+    frame = av.AudioFrame.from_ndarray(samples, format="fltp", layout=layout)
+    frame.sample_rate = AUDIO_RATE
+    frame.pts = feed.sent - samples.shape[1]
+    frame.time_base = Fraction(1, AUDIO_RATE)
+    for packet in stream.encode(frame):
+        container.mux(packet)
+
+
+# --- PNG frames --------------------------------------------------------------------------------
+
+
+def check_frames_dir(directory: str | Path) -> Path:
+    """Raise ``UnitselError`` unless PNG frames can be written to ``directory``."""
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise UnitselError(f"{directory} is a file, not a folder for PNG frames")
+    if directory.is_dir():
+        foreign = [p.name for p in directory.iterdir()
+                   if not (p.name.startswith("frame_") and p.suffix == ".png")
+                   and p.name != AUDIO_FILE]
+        if foreign:
+            raise UnitselError(f"{directory} holds other files ({', '.join(sorted(foreign)[:3])}"
+                               f"{', ...' if len(foreign) > 3 else ''}); give an empty or new "
+                               "folder for the frames")
+    _check_parent(directory, "frames")
+    return directory
+
+
+def write_frames(
+    frames: Iterable[np.ndarray],
+    directory: str | Path,
+    fps: float,
+    audio: AudioTrack | None = None,
+    on_frame: Callable[[int], None] | None = None,
+) -> EncodeStats:
+    """Write RGB frames as ``frame_000000.png, ...`` (and ``audio.wav``) into ``directory``.
+
+    The folder is written under a temporary name next to it and renamed when complete; an
+    existing folder of frames from an earlier run is replaced.
+    """
+    directory = check_frames_dir(directory)
+    clock = time.perf_counter()
+    try:
+        temporary = temporary_folder(directory)
+    except OSError as error:
+        raise UnitselError(f"{directory}: cannot write there ({error.strerror or error})"
+                           ) from None
+    count = 0
+    try:
+        for frame in frames:
+            bgr = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2BGR)
+            target = temporary / FRAME_PATTERN.format(count)
+            if not cv2.imwrite(str(target), bgr, [cv2.IMWRITE_PNG_COMPRESSION, 3]):
+                raise UnitselError(f"{directory}: cannot write {target.name}")
+            count += 1
+            if on_frame is not None:
+                on_frame(count)
+        if audio is not None:  # the audio cut or padded to the frames' length, second by second
+            feed, end = AudioFeed(audio), count / float(fps)
+            with wave.open(str(temporary / AUDIO_FILE), "wb") as out:
+                out.setnchannels(audio.channels)
+                out.setsampwidth(2)
+                out.setframerate(AUDIO_RATE)
+                for second in range(1, int(np.ceil(end)) + 1):
+                    samples = feed.until(min(float(second), end))
+                    if samples is not None:
+                        pcm = np.clip(np.round(samples.T * 32767.0), -32768, 32767)
+                        out.writeframes(pcm.astype("<i2").tobytes())
+        if directory.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", suffix=".old",
+                                        dir=directory.parent))
+            old.rmdir()
+            os.replace(directory, old)
+            os.replace(temporary, directory)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(temporary, directory)
+    except OSError as error:
+        raise UnitselError(f"{directory}: writing frames failed ({error.strerror or error})"
+                           ) from None
+    finally:
+        if temporary.exists():
+            shutil.rmtree(temporary, ignore_errors=True)
+    return EncodeStats(count, count / float(fps), time.perf_counter() - clock, directory)
+
+
+__all__ = [
+    "AUDIO_RATE",
+    "FRAME_PATTERN",
+    "VIDEO_OPTIONS",
+    "AudioFeed",
+    "AudioTrack",
+    "EncodeStats",
+    "check_frames_dir",
+    "check_video_path",
+    "encode_video",
+    "render_ahead",
+    "write_frames",
+]

@@ -1,0 +1,560 @@
+"""Background track: the face the mouth is composited onto (DESIGN.md §5.3).
+
+Default: a stretch of a corpus recording
+    The stretch that needs the least correction: per frame a score
+
+        score = openness / median(openness) + speed / median(speed)
+
+    with ``openness`` the outer plus inner lip height (a closed, neutral mouth has the jaw where
+    the pasted lower face expects it) and ``speed`` the frame-to-frame movement of the head pose
+    (the template's stable points mapped through consecutive poses) plus the mouth landmarks
+    (canonical units; the eyes are left out, so blinks cost nothing and stay in). The stretch
+    is the window of :data:`BACKGROUND_SECONDS` (or the whole recording when shorter) with the
+    lowest mean score among windows without lost or unreliable frames; the corpus's own patches,
+    landmarks and poses of those frames are used as they are.
+
+``background=FILE``
+    A still photo (``.png``, ``.jpg``, ...: one frame held for the whole video) or a video of the
+    same speaker. It is tracked with :mod:`unitsel.face.tracker` (68 landmarks, zero-phase
+    smoothing)
+    in one streamed pass that keeps only the landmarks; frames where the face is lost get the
+    pose interpolated from their neighbours. No face in any frame is an error.
+
+Ping-pong
+    Output frame ``k`` (centre ``(k + 0.5) / fps``) shows the stretch's frame nearest to the
+    same time, played forward, then backward, then forward again (:func:`ping_pong`), so the
+    natural head motion and blinks continue for any length without a jump.
+
+Decoding
+    Frames are decoded when first needed, in blocks of :data:`BLOCK_FRAMES`, and a few blocks
+    are kept (at most :data:`CACHE_BYTES`): a forward pass decodes straight through, a
+    backward pass seeks to a key frame before the block (checked against the frames'
+    timestamps; when a seek lands late it seeks further back, down to re-opening the file). A
+    short corpus stretch stays cached entirely, so it is decoded once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from unitsel.errors import UnitselError
+from unitsel.face.canonical import (
+    LOWER_FACE,
+    TEMPLATE,
+    PatchGeometry,
+    apply_transform,
+    invert_transform,
+    to_canonical_transform,
+    warp_patch,
+)
+
+BACKGROUND_SECONDS = 1.0
+"""Length of the default background stretch (s): long enough to carry natural head motion,
+short enough to fit in a corpus recording's silences."""
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+"""Background files with these endings are still photos; anything else is opened as video."""
+
+BLOCK_FRAMES = 16
+CACHE_BYTES = 160 * 2**20
+
+
+def ping_pong(k: np.ndarray | int, fps: float, source_fps: float, length: int) -> np.ndarray:
+    """Frame of a ``length``-frame stretch (at ``source_fps``) shown at output frame ``k``.
+
+    The stretch plays forward, backward, forward, ...: positions ``0, 1, .., L-1, L-2, .., 1,
+    0, 1, ..`` (nearest source frame to the output frame's centre time).
+    """
+    k = np.asarray(k)
+    if length <= 1:
+        return np.zeros_like(k, dtype=np.int64)
+    position = np.round((k + 0.5) / fps * source_fps - 0.5).astype(np.int64)
+    position = np.maximum(position, 0)
+    period = 2 * (length - 1)
+    phase = position % period
+    return np.where(phase < length, phase, period - phase)
+
+
+# --- decoding ------------------------------------------------------------------------------
+
+
+class VideoFrames:
+    """Random access to the RGB frames of one video, decoded lazily (module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+    n_frames : int, optional
+        Frames the video has, when known (else the container's count).
+    """
+
+    def __init__(self, path: str | Path, n_frames: int | None = None):
+        from unitsel.media.video import probe
+
+        self.path = Path(path)
+        info = probe(self.path)
+        self.fps = info.fps
+        self.width, self.height = info.width, info.height
+        self.n_frames = int(n_frames if n_frames is not None else info.n_frames)
+        frame_bytes = max(1, self.width * self.height * 3)
+        self._capacity = max(2, CACHE_BYTES // (BLOCK_FRAMES * frame_bytes))
+        self._cache: OrderedDict[int, list[np.ndarray]] = OrderedDict()
+        self._container = None
+        self._log = None
+        self._decoder = None
+        self._stream = None
+        self._first_pts: int | None = None
+        self._next = 0  # index of the next frame the decoder will give
+        self._pending: tuple[int, np.ndarray] | None = None
+
+    # -- public --
+
+    def frame(self, index: int) -> np.ndarray:
+        """RGB frame ``index`` (``0 .. n_frames - 1``), read-only (cached)."""
+        if not 0 <= index < max(self.n_frames, 1):
+            raise IndexError(f"{self.path}: frame {index} of {self.n_frames}")
+        block = index // BLOCK_FRAMES
+        frames = self._cache.get(block)
+        if frames is None:
+            frames = self._decode_block(block)
+            self._cache[block] = frames
+            while len(self._cache) > self._capacity:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(block)
+        return frames[index - block * BLOCK_FRAMES]
+
+    def close(self) -> None:
+        self._close_container()
+        self._cache.clear()
+
+    def __enter__(self) -> VideoFrames:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- decoding --
+
+    def _open(self) -> None:
+        from unitsel.media.video import _ffmpeg_log, _open, _video_stream
+
+        self._close_container()
+        self._log = _ffmpeg_log()  # FFmpeg's warnings ("ac-tex damaged") stay off the terminal
+        self._log.__enter__()
+        self._container = _open(self.path)
+        self._stream = _video_stream(self._container, self.path)
+        self._stream.codec_context.thread_count = 1
+        self._decoder = self._container.decode(self._stream)
+        self._next = 0
+        self._pending = None
+        first = self._read()
+        if first is None:
+            raise UnitselError(f"{self.path}: no decodable frame")
+        self._pending = first
+
+    def _close_container(self) -> None:
+        if self._container is not None:
+            with contextlib.suppress(Exception):
+                self._container.close()
+            self._container = None
+        if self._log is not None:
+            self._log.__exit__(None, None, None)
+            self._log = None
+
+    def _index_of(self, frame) -> int:
+        if frame.pts is None or self._first_pts is None or self._stream.time_base is None:
+            return self._next
+        return round(float((frame.pts - self._first_pts) * self._stream.time_base) * self.fps)
+
+    def _read(self) -> tuple[int, np.ndarray] | None:
+        if self._pending is not None:
+            item, self._pending = self._pending, None
+            self._next = item[0] + 1
+            return item
+        import av
+
+        from unitsel.media.video import _rotation_steps
+
+        try:
+            frame = next(self._decoder)
+        except StopIteration:
+            return None
+        except av.FFmpegError as error:
+            raise UnitselError(f"{self.path}: decoding failed near frame {self._next} "
+                               f"({error}); the file is damaged") from None
+        if self._first_pts is None:
+            self._first_pts = frame.pts
+        index = self._index_of(frame)
+        rgb = frame.to_ndarray(format="rgb24")
+        steps = _rotation_steps(frame.rotation)
+        rgb = np.ascontiguousarray(np.rot90(rgb, steps) if steps else rgb)
+        rgb.setflags(write=False)
+        self._next = index + 1
+        return index, rgb
+
+    def _seek(self, index: int) -> None:
+        """Position the decoder at or before frame ``index``."""
+        if self._container is None or index == 0 or self._first_pts is None:
+            self._open()
+            return
+        stream = self._stream
+        back = 1.0
+        while True:
+            seconds = index / self.fps - back
+            if seconds <= 0:
+                self._open()
+                return
+            target = self._first_pts + int(seconds / float(stream.time_base))
+            try:
+                self._container.seek(target, stream=stream, backward=True, any_frame=False)
+            except Exception:  # a container that cannot seek: decode from the start
+                self._open()
+                return
+            self._decoder = self._container.decode(stream)
+            self._pending = None
+            self._next = -1
+            first = self._read()
+            if first is not None and first[0] <= index:
+                self._pending = first
+                self._next = first[0]
+                return
+            back *= 2.0
+
+    def _decode_block(self, block: int) -> list[np.ndarray]:
+        start = block * BLOCK_FRAMES
+        stop = min(start + BLOCK_FRAMES, max(self.n_frames, start + 1))
+        if self._container is None or not (self._next <= start <= self._next + 2 * BLOCK_FRAMES):
+            self._seek(start)
+        slots: list[np.ndarray | None] = [None] * (stop - start)
+        while True:
+            item = self._read()
+            if item is None:
+                break
+            index, rgb = item
+            if index < start:
+                continue
+            if index >= stop:
+                self._pending = item
+                self._next = index
+                break
+            slots[index - start] = rgb
+            if index == stop - 1:
+                break
+        known = [k for k, s in enumerate(slots) if s is not None]
+        if not known:
+            raise UnitselError(f"{self.path}: frames {start}–{stop - 1} cannot be decoded; the "
+                               "file is damaged or shorter than it says")
+        # a frame the decoder skipped (timestamp gap) shows its nearest decoded neighbour
+        return [slots[min(known, key=lambda j, k=k: abs(j - k))] if s is None else s
+                for k, s in enumerate(slots)]
+
+
+# --- background frames ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BackgroundFrame:
+    """One frame of the background track.
+
+    Attributes
+    ----------
+    image : ndarray, shape (H, W, 3), uint8
+        The frame (read-only: copy before drawing on it).
+    to_canonical : ndarray, shape (2, 3)
+        Its image → canonical similarity (its head pose).
+    patch : ndarray, shape (h, w, 3), uint8
+        The frame cut into the canonical lower-face patch (for colour matching).
+    landmarks : ndarray, shape (68, 2)
+        Its canonical landmarks (the composite mask follows its jaw line too).
+    source_index : int
+        Which frame of the background source this is.
+    """
+
+    image: np.ndarray
+    to_canonical: np.ndarray
+    patch: np.ndarray
+    landmarks: np.ndarray
+    source_index: int
+
+
+@dataclass
+class BackgroundTrack:
+    """Frames of a background for output frames ``0, 1, 2, ...`` (module docstring).
+
+    Attributes
+    ----------
+    description : str
+        Where it comes from (for summaries).
+    fps : float
+        The output frame rate.
+    source_fps : float
+    length : int
+        Frames of the stretch that is ping-ponged.
+    width, height : int
+        Frame size (= the output video's size).
+    to_canonical : ndarray, shape (length, 2, 3)
+        Image → canonical similarity of every stretch frame.
+    landmarks : ndarray, shape (length, 68, 2)
+        Canonical landmarks of every stretch frame.
+    notes : list of str
+        Things the user should hear about (frames without a face).
+
+    The private callables fetch stretch frame ``j``'s image and patch (decoded on demand) and
+    close the decoder.
+    """
+
+    description: str
+    fps: float
+    source_fps: float
+    length: int
+    width: int
+    height: int
+    to_canonical: np.ndarray  # (length, 2, 3)
+    landmarks: np.ndarray  # (length, 68, 2) canonical
+    _image: Callable[[int], np.ndarray] = field(repr=False)
+    _patch: Callable[[int, np.ndarray], np.ndarray] = field(repr=False)
+    notes: list[str] = field(default_factory=list)
+    _close: Callable[[], None] = field(default=lambda: None, repr=False)
+
+    def source_index(self, k: int) -> int:
+        """The stretch frame output frame ``k`` shows (:func:`ping_pong`)."""
+        return int(ping_pong(k, self.fps, self.source_fps, self.length))
+
+    def frame(self, k: int) -> BackgroundFrame:
+        """The background of output frame ``k``."""
+        j = self.source_index(k)
+        image = self._image(j)
+        return BackgroundFrame(image, self.to_canonical[j], self._patch(j, image),
+                               self.landmarks[j], j)
+
+    def close(self) -> None:
+        self._close()
+
+    def with_fps(self, fps: float) -> BackgroundTrack:
+        """The same track for another output frame rate."""
+        return BackgroundTrack(self.description, float(fps), self.source_fps, self.length,
+                               self.width, self.height, self.to_canonical, self.landmarks,
+                               self._image, self._patch, list(self.notes), self._close)
+
+
+# --- the default: a corpus stretch -----------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BackgroundStretch:
+    """The corpus stretch :func:`choose_background_stretch` picked."""
+
+    recording: int
+    first_frame: int
+    n_frames: int
+    score: float
+
+
+def frame_scores(corpus, recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The two parts of the background score of each frame of one recording.
+
+    Returns
+    -------
+    openness, speed : ndarray, shape (F,)
+        Outer + inner lip height, and pose + mouth speed (canonical units; module docstring).
+    bad : ndarray, shape (F,), bool
+        Lost or unreliable frames (never part of a stretch).
+    """
+    rows = slice(recording.first_row, recording.first_row + recording.n_frames)
+    table = corpus.frame_table[rows]
+    lips = corpus.lips[rows].astype(np.float64)
+    transforms = corpus.transforms[rows].astype(np.float64)
+    mouth = corpus.landmarks[rows, 48:68].astype(np.float64)
+    openness = np.maximum(lips[:, 0], 0) + np.maximum(lips[:, 1], 0)
+    pose_speed = np.zeros(len(openness))
+    mouth_speed = np.zeros(len(openness))
+    if len(openness) > 1:
+        # the template's stable points of frame k-1, seen through frame k's pose
+        image_points = apply_transform(invert_transform(transforms[:-1]), TEMPLATE)
+        moved = apply_transform(transforms[1:], image_points)
+        step = np.linalg.norm(moved - TEMPLATE, axis=-1).mean(axis=-1)
+        pose_speed[1:] = step
+        pose_speed[0] = step[0]
+        mouth_step = np.linalg.norm(np.diff(mouth, axis=0), axis=-1).mean(axis=-1)
+        mouth_speed[1:] = mouth_step
+        mouth_speed[0] = mouth_step[0]
+    bad = table["lost"] | table["unreliable"] | ~np.isfinite(openness)
+    bad |= ~np.isfinite(pose_speed) | ~np.isfinite(mouth_speed)
+    return openness, pose_speed + mouth_speed, bad
+
+
+def choose_background_stretch(corpus, seconds: float = BACKGROUND_SECONDS) -> BackgroundStretch:
+    """The corpus stretch that needs the least correction (module docstring).
+
+    Raises
+    ------
+    UnitselError
+        When no recording has a window of frames with a tracked face.
+    """
+    per_recording = []
+    for recording in corpus.recordings:
+        if recording.n_frames == 0:
+            continue
+        openness, speed, bad = frame_scores(corpus, recording)
+        per_recording.append((recording, openness, speed, bad))
+    good_open = np.concatenate([o[~b] for _, o, _, b in per_recording]) if per_recording else []
+    good_speed = np.concatenate([s[~b] for _, _, s, b in per_recording]) if per_recording else []
+    if not len(good_open):
+        raise UnitselError(f"{corpus.path}: no recording frame has a tracked face, so there is "
+                           "no default background; give one with background=FILE")
+    open_scale = max(float(np.median(good_open)), 1e-6)
+    speed_scale = max(float(np.median(good_speed)), 1e-6)
+    best: BackgroundStretch | None = None
+    for recording, openness, speed, bad in per_recording:
+        score = np.where(bad, np.inf, openness / open_scale + speed / speed_scale)
+        length = min(recording.n_frames, max(1, round(seconds * recording.fps)))
+        finite = np.where(np.isfinite(score), score, 0.0)
+        sums = np.convolve(finite, np.ones(length), mode="valid")
+        bad_counts = np.convolve(bad.astype(np.float64), np.ones(length), mode="valid")
+        means = np.where(bad_counts > 0, np.inf, sums / length)
+        first = int(np.argmin(means))
+        if np.isfinite(means[first]) and (best is None or means[first] < best.score - 1e-12):
+            best = BackgroundStretch(recording.id, first, length, float(means[first]))
+    if best is None:
+        raise UnitselError(f"{corpus.path}: no recording has {seconds:g} s with the face "
+                           "tracked in every frame for a default background; give one with "
+                           "background=FILE")
+    return best
+
+
+def corpus_background(corpus, fps: float, stretch: BackgroundStretch | None = None
+                      ) -> BackgroundTrack:
+    """A background track from a stretch of a corpus recording (module docstring)."""
+    stretch = stretch or choose_background_stretch(corpus)
+    recording = corpus.recordings_by_id[stretch.recording]
+    if not Path(recording.path).is_file():
+        raise UnitselError(
+            f"{recording.path}: the corpus recording used as the default background is missing; "
+            "restore it (the corpus keeps absolute paths) or give background=FILE")
+    first_row = recording.first_row + stretch.first_frame
+    rows = np.arange(first_row, first_row + stretch.n_frames)
+    video = VideoFrames(recording.path, n_frames=recording.n_frames)
+    patches = corpus.patches
+
+    def image(j: int) -> np.ndarray:
+        return video.frame(stretch.first_frame + j)
+
+    def patch(j: int, _image: np.ndarray) -> np.ndarray:
+        return patches[rows[j]]
+
+    start = stretch.first_frame / recording.fps
+    description = (f"{Path(recording.path).name} {start:.2f}–"
+                   f"{start + stretch.n_frames / recording.fps:.2f} s (ping-pong)")
+    return BackgroundTrack(description, float(fps), recording.fps, stretch.n_frames,
+                           recording.width, recording.height,
+                           corpus.transforms[rows].astype(np.float64),
+                           np.asarray(corpus.landmarks[rows], dtype=np.float64), image, patch,
+                           _close=video.close)
+
+
+# --- a user's photo or video -----------------------------------------------------------------
+
+
+def _interpolate_lost(landmarks: np.ndarray, lost: np.ndarray) -> np.ndarray:
+    """Landmarks of lost frames interpolated (per coordinate) from the found ones."""
+    if not lost.any():
+        return landmarks
+    found = np.flatnonzero(~lost)
+    flat = landmarks.reshape(len(landmarks), -1).copy()
+    for c in range(flat.shape[1]):
+        flat[lost, c] = np.interp(np.flatnonzero(lost), found, flat[found, c])
+    return flat.reshape(landmarks.shape)
+
+
+def _read_image(path: Path) -> np.ndarray:
+    data = np.fromfile(str(path), dtype=np.uint8) if path.is_file() else None
+    if data is None:
+        raise UnitselError(f"{path}: no such background image")
+    bgr = cv2.imdecode(data, cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise UnitselError(f"{path}: not a readable image (PNG, JPEG, BMP, TIFF or WebP)")
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def file_background(path: str | Path, fps: float,
+                    geometry: PatchGeometry = LOWER_FACE) -> BackgroundTrack:
+    """A background track from a still photo or a video of the speaker (module docstring).
+
+    Raises
+    ------
+    UnitselError
+        The file is missing or unreadable, or no face is found in it.
+    """
+    from unitsel.face.tracker import iter_gray, track_face
+
+    path = Path(path)
+    if not path.exists():
+        raise UnitselError(f"{path}: no such background file")
+    if path.suffix.lower() in IMAGE_SUFFIXES:
+        still = _read_image(path)
+        track = track_face([cv2.cvtColor(still, cv2.COLOR_RGB2GRAY)], 25.0)
+        if track.lost[0]:
+            raise UnitselError(f"{path}: no face found in the background image; give a frontal "
+                               "photo of the corpus speaker with the face clearly visible")
+        landmarks = track.raw.astype(np.float64)  # one frame: nothing to smooth
+        source_fps, length = float(fps), 1
+        width, height = still.shape[1], still.shape[0]
+
+        def image(j: int) -> np.ndarray:
+            return still
+        close = lambda: None  # noqa: E731
+        notes: list[str] = []
+    else:
+        from unitsel.media.video import iter_frames, probe
+
+        info = probe(path)
+        video_fps = info.fps
+        track = track_face(iter_gray(rgb for _time, rgb in iter_frames(path)), video_fps)
+        n = len(track.lost)
+        if n == 0 or track.lost.all():
+            raise UnitselError(f"{path}: no face found in any of its {n} frames; the background "
+                               "video must show the corpus speaker's face")
+        notes = list(track.notes)
+        if track.lost.any():
+            notes.append(f"background {path.name}: face lost in {int(track.lost.sum())} of {n} "
+                         "frames; their pose is interpolated from the neighbouring frames")
+        landmarks = _interpolate_lost(track.landmarks.astype(np.float64), track.lost)
+        source_fps, length = float(video_fps), n
+        width, height = info.width, info.height
+        video = VideoFrames(path, n_frames=n)
+
+        def image(j: int) -> np.ndarray:
+            return video.frame(j)
+        close = video.close
+    transforms = to_canonical_transform(landmarks)
+    canonical = apply_transform(transforms, landmarks)
+
+    def patch(j: int, frame: np.ndarray) -> np.ndarray:
+        return warp_patch(frame, transforms[j], geometry)
+
+    kind = "photo" if length == 1 and path.suffix.lower() in IMAGE_SUFFIXES else "video"
+    return BackgroundTrack(f"{path.name} ({kind})", float(fps), source_fps, length, width,
+                           height, transforms, canonical, image, patch, notes, close)
+
+
+__all__ = [
+    "BACKGROUND_SECONDS",
+    "IMAGE_SUFFIXES",
+    "BackgroundFrame",
+    "BackgroundStretch",
+    "BackgroundTrack",
+    "VideoFrames",
+    "choose_background_stretch",
+    "corpus_background",
+    "file_background",
+    "frame_scores",
+    "ping_pong",
+]

@@ -1,0 +1,203 @@
+"""Join morph: piecewise-affine mesh warp of canonical patches and cross-dissolve (DESIGN.md §5.2).
+
+The mesh
+    Vertices are the landmarks the lower face moves — jaw 2–14, the bottom of the nose 31–35,
+    the mouth 48–67 — in patch pixel coordinates, plus :data:`BORDER_POINTS_PER_SIDE` fixed points
+    on every side of the patch (corners included) that never move, so the warp is the identity
+    at the patch border and everything stays continuous. The triangles are a Delaunay
+    triangulation of :data:`unitsel.face.canonical.MEAN_SHAPE`'s vertices, computed once and used
+    for
+    every shape (the same triangle always joins the same landmarks, so the warp between two
+    shapes is well defined).
+
+The warp
+    Warping a patch from shape ``S`` to shape ``D`` is piecewise affine: each pixel of the output
+    lies in one triangle of ``D`` (found by rasterising ``D``'s triangles into a label image with
+    :func:`cv2.fillConvexPoly`), and that triangle's affine map ``D → S`` gives where to sample
+    the input; the samples are taken in one :func:`cv2.remap` (bilinear). Pixels no triangle
+    covers (the odd one on the hull's edge) map to themselves, as the fixed border does.
+
+The morph
+    A frame that blends runs with weights ``w_R`` (:mod:`unitsel.render.timewarp`) gets the shape
+    ``sum_R w_R S_R``; every run's patch is warped to it and they are cross-dissolved with the
+    same weights (:func:`morph_layers`); the compositor draws the mask of the in-between shape.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from scipy.spatial import Delaunay
+
+from unitsel.face.canonical import LOWER_FACE, MEAN_SHAPE, PatchGeometry, apply_transform
+
+MESH_LANDMARKS = (*range(2, 15), *range(31, 36), *range(48, 68))
+"""Landmarks that are mesh vertices: jaw 2–14, nose bottom 31–35, mouth 48–67."""
+
+BORDER_POINTS_PER_SIDE = 5
+"""Fixed points along each side of the patch, corners included."""
+
+_SUBPIXEL_BITS = 4
+
+
+def border_points(geometry: PatchGeometry = LOWER_FACE) -> np.ndarray:
+    """Fixed mesh vertices on the patch border (patch pixel coordinates), shape (B, 2).
+
+    They lie on the outer edges of the edge pixels (-0.5 and size - 0.5), so every pixel centre
+    of the patch is inside the mesh.
+    """
+    width, height = geometry.size
+    xs = np.linspace(-0.5, width - 0.5, BORDER_POINTS_PER_SIDE)
+    ys = np.linspace(-0.5, height - 0.5, BORDER_POINTS_PER_SIDE)
+    top = np.stack([xs, np.full_like(xs, -0.5)], axis=1)
+    bottom = np.stack([xs, np.full_like(xs, height - 0.5)], axis=1)
+    left = np.stack([np.full_like(ys[1:-1], -0.5), ys[1:-1]], axis=1)
+    right = np.stack([np.full_like(ys[1:-1], width - 0.5), ys[1:-1]], axis=1)
+    return np.concatenate([top, bottom, left, right])
+
+
+@dataclass(frozen=True, eq=False)
+class MorphMesh:
+    """The triangulated lower-face mesh of one patch geometry (module docstring).
+
+    Build with :meth:`build`; :meth:`warp_maps` and :meth:`warp` use it.
+
+    Attributes
+    ----------
+    geometry : PatchGeometry
+    triangles : ndarray, shape (T, 3), int64
+        Vertex indices: ``0 .. len(MESH_LANDMARKS) - 1`` are the landmarks of
+        :data:`MESH_LANDMARKS`, then the border points.
+    border : ndarray, shape (B, 2)
+        The fixed border vertices (patch pixels).
+    """
+
+    geometry: PatchGeometry
+    triangles: np.ndarray
+    border: np.ndarray
+    _grid: tuple[np.ndarray, np.ndarray] = field(repr=False)
+
+    @classmethod
+    def build(cls, geometry: PatchGeometry = LOWER_FACE) -> MorphMesh:
+        """Triangulate :data:`MEAN_SHAPE`'s mesh landmarks and the border (module docstring)."""
+        border = border_points(geometry)
+        vertices = np.concatenate([cls._landmark_pixels(geometry, MEAN_SHAPE), border])
+        triangles = Delaunay(vertices).simplices.astype(np.int64)
+        # consistent (counter-clockwise in pixel coordinates) orientation
+        a, b, c = (vertices[triangles[:, i]] for i in range(3))
+        cross = ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
+                 - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+        flip = cross < 0
+        triangles[flip] = triangles[flip][:, [0, 2, 1]]
+        ys, xs = np.mgrid[0:geometry.height, 0:geometry.width].astype(np.float32)
+        return cls(geometry, triangles, border, (xs, ys))
+
+    @staticmethod
+    def _landmark_pixels(geometry: PatchGeometry, canonical: np.ndarray) -> np.ndarray:
+        points = np.asarray(canonical, dtype=np.float64)[list(MESH_LANDMARKS)]
+        return apply_transform(geometry.canonical_to_patch, points)
+
+    def vertices(self, canonical: np.ndarray) -> np.ndarray:
+        """Mesh vertices (patch pixels) of a 68-point canonical shape, shape (V, 2)."""
+        return np.concatenate([self._landmark_pixels(self.geometry, canonical), self.border])
+
+    def warp_maps(self, source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`cv2.remap` maps that warp a patch of shape ``source`` to shape ``target``.
+
+        Parameters
+        ----------
+        source, target : ndarray, shape (68, 2)
+            Canonical landmarks of the input patch and of the wanted output.
+
+        Returns
+        -------
+        map_x, map_y : ndarray, shape (H, W), float32
+            For every output pixel, where to sample the input.
+        """
+        src = self.vertices(source)
+        dst = self.vertices(target)
+        tri = self.triangles
+        d = dst[tri]  # (T, 3, 2)
+        s = src[tri]
+        # affine dst -> src per triangle: [sx, sy] = A @ [dx, dy, 1]
+        d_h = np.concatenate([d, np.ones((len(tri), 3, 1))], axis=2)  # (T, 3, 3) rows = points
+        det = np.linalg.det(d_h)
+        ok = np.abs(det) > 1e-9
+        affine = np.zeros((len(tri) + 1, 2, 3))
+        affine[0] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]  # label 0: uncovered pixel, identity
+        if ok.any():
+            # solve d_h @ X = s for X (3x2): then A = X.T
+            affine[1:][ok] = np.swapaxes(np.linalg.solve(d_h[ok], s[ok]), 1, 2)
+        affine[1:][~ok] = affine[0]
+        labels = np.zeros(self.geometry.shape, dtype=np.uint8 if len(tri) < 255 else np.uint16)
+        fixed = np.round(d * (1 << _SUBPIXEL_BITS)).astype(np.int32)
+        for t in np.flatnonzero(ok):
+            cv2.fillConvexPoly(labels, fixed[t], int(t) + 1, lineType=cv2.LINE_8,
+                               shift=_SUBPIXEL_BITS)
+        xs, ys = self._grid
+        a = affine.astype(np.float32)[labels]  # (H, W, 2, 3)
+        map_x = a[..., 0, 0] * xs + a[..., 0, 1] * ys + a[..., 0, 2]
+        map_y = a[..., 1, 0] * xs + a[..., 1, 1] * ys + a[..., 1, 2]
+        return map_x, map_y
+
+    def warp(self, image: np.ndarray, source: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """``image`` (a patch or a mask of this geometry) warped from shape ``source`` to
+        ``target`` (bilinear, border pixels repeated)."""
+        map_x, map_y = self.warp_maps(source, target)
+        return cv2.remap(np.ascontiguousarray(image), map_x, map_y, cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE)
+
+
+def blend_shapes(shapes: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The in-between shape ``sum_R w_R S_R`` of ``(K, 68, 2)`` shapes and ``(K,)`` weights."""
+    weights = np.asarray(weights, dtype=np.float64)
+    return np.tensordot(weights / weights.sum(), np.asarray(shapes, dtype=np.float64), axes=1)
+
+
+def morph_layers(
+    mesh: MorphMesh,
+    patches: np.ndarray,
+    shapes: np.ndarray,
+    weights: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Warp every layer to the weighted in-between shape and cross-dissolve (module docstring).
+
+    Parameters
+    ----------
+    mesh : MorphMesh
+    patches : ndarray, shape (K, H, W, 3) (or (K, H, W)), uint8
+    shapes : ndarray, shape (K, 68, 2)
+        Canonical landmarks of each layer.
+    weights : ndarray, shape (K,)
+        Cross-dissolve weights (normalised here).
+
+    Returns
+    -------
+    patch : ndarray, shape (H, W, 3), uint8
+    shape : ndarray, shape (68, 2), float64
+        The in-between shape (what the frame shows).
+    """
+    weights = np.asarray(weights, dtype=np.float64)
+    weights = weights / weights.sum()
+    target = blend_shapes(shapes, weights)
+    warped = [mesh.warp(patches[k], shapes[k], target) for k in range(len(weights))]
+    if len(warped) == 2:  # the usual join: one OpenCV call
+        patch = cv2.addWeighted(warped[0], weights[0], warped[1], weights[1], 0.0)
+    else:
+        total = np.zeros(patches.shape[1:], dtype=np.float32)
+        for k, image in enumerate(warped):
+            total += np.float32(weights[k]) * image
+        patch = np.clip(total + 0.5, 0, 255).astype(np.uint8)
+    return patch, target
+
+
+__all__ = [
+    "BORDER_POINTS_PER_SIDE",
+    "MESH_LANDMARKS",
+    "MorphMesh",
+    "blend_shapes",
+    "border_points",
+    "morph_layers",
+]
