@@ -28,9 +28,9 @@ from pathlib import Path
 
 from corpus_tools.demo_corpus import DEFAULT_SENTENCES, build_demo_corpus, speech_available
 from unitsel import __version__
+from unitsel.cli.cues import add_cue_arguments
 from unitsel.cli.synth import (
     check_synth_args,
-    cue_exporters,
     synthesize_and_save,
     synthesize_from_corpus,
 )
@@ -139,9 +139,7 @@ def add_say_command(subparsers: argparse._SubParsersAction) -> argparse.Argument
                    help=f"context vs join weight of the search (default {DEFAULT_ALPHA})")
     p.add_argument("--rebuild", action="store_true", help="rebuild the cached demo corpus")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
-    add_cue_arguments, _write = cue_exporters()
-    if add_cue_arguments is not None:
-        add_cue_arguments(p)
+    add_cue_arguments(p)
     p.set_defaults(run=run_say)
     return p
 

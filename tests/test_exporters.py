@@ -15,19 +15,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from unitsel.cli.cues import add_cue_arguments, write_requested_cues
 from unitsel.errors import UnitselError
 from unitsel.export import (
     EXPORTERS,
     MouthCue,
     MouthTrack,
-    add_cue_arguments,
     cues_from_utterance,
     export_cues,
     exporter_for_path,
     exporter_names,
     frame_cues,
     get_exporter,
-    write_requested_cues,
 )
 from unitsel.export.fap import MOUTH_FAPS, FapUnits, fap_values, neutral_mouth
 from unitsel.export.moho_dat import switch_keys

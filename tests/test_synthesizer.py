@@ -365,10 +365,6 @@ def test_cli_writes_the_video_and_a_summary(corpus, tmp_path, capsys):
 
 
 def test_cli_hands_the_mouth_track_to_the_cue_exporters(corpus, tmp_path, capsys):
-    from unitsel.cli.synth import cue_exporters
-
-    if None in cue_exporters():
-        pytest.skip("unitsel.export has no add_cue_arguments / write_requested_cues yet")
     held = HELD_OUT[0]
     cues = tmp_path / "cues.tsv"
     assert run_synth("--alignment", str(alignment(held)), "-c", str(corpus.path), "-o",

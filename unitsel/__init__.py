@@ -1,17 +1,64 @@
-"""unitsel: data-driven unit-selection visual speech synthesis."""
+"""unitsel: data-driven unit-selection visual speech synthesis.
+
+The public names below are loaded on first use (PEP 562), so ``import unitsel`` stays cheap and a
+command pays only for the stages it runs (DESIGN.md §11). The stages live in subpackages:
+``text`` → ``alignment`` → ``speech`` → ``media`` → ``face`` → ``corpus`` → ``select`` →
+``render`` → ``parametric`` → ``export`` → ``cli`` (README, "Where things are").
+"""
 
 from __future__ import annotations
 
-from unitsel.corpus import Corpus
-from unitsel.errors import AlignmentError, TextError, UnitselError
-from unitsel.select.confusion import ConfusionTree, ConfusionTrees, Hardness, default_trees
-from unitsel.select.selection import Selection, select_units
-from unitsel.synthesizer import SynthesisResult, Synthesizer
-from unitsel.text import get_language, text_to_utterance
-from unitsel.text.durations import DurationModel
-from unitsel.text.utterance import TimedUnit, Utterance, Word
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+#: public name → the module that defines it
+_PUBLIC = {
+    "AlignmentError": "unitsel.errors",
+    "TextError": "unitsel.errors",
+    "UnitselError": "unitsel.errors",
+    "Corpus": "unitsel.corpus",
+    "ConfusionTree": "unitsel.select.confusion",
+    "ConfusionTrees": "unitsel.select.confusion",
+    "Hardness": "unitsel.select.confusion",
+    "default_trees": "unitsel.select.confusion",
+    "Selection": "unitsel.select.selection",
+    "select_units": "unitsel.select.selection",
+    "SynthesisResult": "unitsel.synthesizer",
+    "Synthesizer": "unitsel.synthesizer",
+    "get_language": "unitsel.text",
+    "text_to_utterance": "unitsel.text",
+    "DurationModel": "unitsel.text.durations",
+    "TimedUnit": "unitsel.text.utterance",
+    "Utterance": "unitsel.text.utterance",
+    "Word": "unitsel.text.utterance",
+}
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
+    from unitsel.corpus import Corpus
+    from unitsel.errors import AlignmentError, TextError, UnitselError
+    from unitsel.select.confusion import ConfusionTree, ConfusionTrees, Hardness, default_trees
+    from unitsel.select.selection import Selection, select_units
+    from unitsel.synthesizer import SynthesisResult, Synthesizer
+    from unitsel.text import get_language, text_to_utterance
+    from unitsel.text.durations import DurationModel
+    from unitsel.text.utterance import TimedUnit, Utterance, Word
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name's module on first use."""
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'unitsel' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_PUBLIC])
+
 
 __all__ = [
     "AlignmentError",

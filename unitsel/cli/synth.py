@@ -2,34 +2,19 @@
 
 Registered on the ``unitsel`` command by :func:`add_synth_command`.
 
-Cue export hook
-    The result's mouth track (``SynthesisResult.cues``, a
-    :class:`unitsel.export.track.MouthTrack`) is what the cue exporters write. When the
-    package ``unitsel.export`` provides ``add_cue_arguments(parser)`` (adding ``--cues FILE
-    --cues-format NAME``) and ``write_requested_cues(args, track)`` (writing the files asked
-    for, returning their paths), ``unitsel synth`` offers those options and writes the cues
-    after the video is saved. Nothing needs registering.
+Cues
+    The result's mouth track (``result.cues``, a :class:`unitsel.export.track.MouthTrack`) is
+    written by the ``--cues`` options of :mod:`unitsel.cli.cues` after the video is saved.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
 from pathlib import Path
 
+from unitsel.cli.cues import add_cue_arguments, write_requested_cues
 from unitsel.errors import UnitselError
-
-
-def cue_exporters() -> tuple[Callable | None, Callable | None]:
-    """``(add_cue_arguments, write_requested_cues)`` of ``unitsel.export``, where it has them
-    (module docstring)."""
-    try:
-        from unitsel import export as exporters
-    except ImportError:
-        return None, None
-    return (getattr(exporters, "add_cue_arguments", None),
-            getattr(exporters, "write_requested_cues", None))
 
 
 def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -81,9 +66,7 @@ def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
                    help=f"selection context weight in [0, 1] (default {DEFAULT_ALPHA})")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_cue_arguments, _export = cue_exporters()
-    if add_cue_arguments is not None:
-        add_cue_arguments(p)
+    add_cue_arguments(p)
     p.set_defaults(run=run)
     return p
 
@@ -159,10 +142,9 @@ def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> 
     finally:
         if bar is not None:
             bar.close()
-    _add, write_cues = cue_exporters()
-    written = write_cues(args, result.cues) if write_cues is not None else []
+    written = write_requested_cues(args, result.cues)
     print(f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}")
-    for path in written or []:
+    for path in written:
         print(f"cues -> {path}")
     return 0
 
@@ -176,5 +158,5 @@ def _progress(total: int, quiet: bool):
                 dynamic_ncols=True, disable=None, leave=False)
 
 
-__all__ = ["add_synth_command", "check_synth_args", "cue_exporters", "run", "synthesize_and_save",
+__all__ = ["add_synth_command", "check_synth_args", "run", "synthesize_and_save",
            "synthesize_from_corpus"]

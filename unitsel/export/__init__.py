@@ -21,16 +21,12 @@ The Rhubarb-style formats share the unit → mouth-shape map of
 file's suffix (the longest that matches; ``.dat`` means ``moho-dat``). Adding a format is adding
 one module and listing an instance in :data:`EXPORTERS`.
 
-For a command line, :func:`add_cue_arguments` adds ``--cues FILE`` (repeatable) and
-``--cues-format NAME``; :func:`write_requested_cues` writes what they ask for::
-
-    add_cue_arguments(parser)                 # when building the subcommand
-    write_requested_cues(args, result.track)  # after the synthesis
+The command-line options (``--cues FILE``, ``--cues-format NAME``) live in
+:mod:`unitsel.cli.cues`.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 from pathlib import Path
 
@@ -60,7 +56,8 @@ def exporter_names() -> list[str]:
     return list(EXPORTERS)
 
 
-def _known() -> str:
+def known_formats() -> str:
+    """The known formats with their suffixes, for messages and help texts."""
     return "; ".join(f"{e.name} ({e.suffix})" for e in EXPORTERS.values())
 
 
@@ -74,7 +71,7 @@ def get_exporter(name: str) -> Exporter:
     """
     exporter = EXPORTERS.get(name.strip().lower())
     if exporter is None:
-        raise UnitselError(f"unknown cue format {name!r}; known formats: {_known()}")
+        raise UnitselError(f"unknown cue format {name!r}; known formats: {known_formats()}")
     return exporter
 
 
@@ -90,7 +87,7 @@ def exporter_for_path(path: str | os.PathLike) -> Exporter:
     matches = [e for e in EXPORTERS.values() if name.endswith(e.suffix)]
     if not matches:
         raise UnitselError(f"{path}: cannot tell the cue format from the file name; use one of "
-                           f"the suffixes or name the format: {_known()}")
+                           f"the suffixes or name the format: {known_formats()}")
     longest = max(len(e.suffix) for e in matches)
     return next(e for e in matches if len(e.suffix) == longest)
 
@@ -125,59 +122,11 @@ def export_cues(track: MouthTrack, path: str | os.PathLike, format: str | None =
     return Path(path)
 
 
-def add_cue_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--cues FILE`` (repeatable) and ``--cues-format NAME`` to a subcommand."""
-    group = parser.add_argument_group("mouth cues and lip parameters")
-    group.add_argument(
-        "--cues", metavar="FILE", action="append", default=None,
-        help="also write the mouth timeline/parameters to FILE, in the format its suffix "
-        "names (repeat for several files): " + _known(),
-    )
-    group.add_argument(
-        "--cues-format", metavar="NAME", default=None,
-        help=f"format of the --cues file when its suffix does not say: "
-        f"{', '.join(exporter_names())}",
-    )
-
-
-def write_requested_cues(args: argparse.Namespace, track: MouthTrack, *,
-                         sound_file: str | os.PathLike | None = None) -> list[Path]:
-    """Write the files asked for by :func:`add_cue_arguments` options.
-
-    ``sound_file`` defaults to ``args.audio`` when the subcommand has that option.
-
-    Returns
-    -------
-    list of Path
-        The files written (empty without ``--cues``).
-
-    Raises
-    ------
-    UnitselError
-        For ``--cues-format`` without ``--cues`` or with several ``--cues``, an unknown format
-        or suffix, or a file that cannot be written.
-    """
-    paths = getattr(args, "cues", None) or []
-    fmt = getattr(args, "cues_format", None)
-    if fmt is not None and not paths:
-        raise UnitselError("--cues-format needs a --cues FILE to write")
-    if fmt is not None and len(paths) > 1:
-        raise UnitselError("--cues-format applies to one --cues file; with several, let each "
-                           "file's suffix name its format")
-    exporters = [get_exporter(fmt) if fmt is not None else exporter_for_path(p) for p in paths]
-    if sound_file is None:
-        sound_file = getattr(args, "audio", None)
-    for exporter, path in zip(exporters, paths, strict=True):
-        exporter.export(track, path, sound_file=sound_file)
-    return [Path(p) for p in paths]
-
-
 __all__ = [
     "EXPORTERS",
     "Exporter",
     "MouthCue",
     "MouthTrack",
-    "add_cue_arguments",
     "check_track",
     "cues_from_utterance",
     "export_cues",
@@ -185,6 +134,6 @@ __all__ = [
     "exporter_names",
     "frame_cues",
     "get_exporter",
+    "known_formats",
     "write_atomic",
-    "write_requested_cues",
 ]
