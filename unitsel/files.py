@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 
@@ -29,3 +30,15 @@ def temporary_folder(path: Path, suffix: str = ".part") -> Path:
     name = tempfile.mkdtemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     os.chmod(name, 0o777 & ~_umask())
     return Path(name)
+
+
+def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
+    """Call ``write(tmp)`` with a :func:`temporary_file` next to ``path``, then rename it over
+    ``path``: readers never see half a file, and on any error the temporary file is removed and
+    ``path`` is left as it was. Raises ``OSError`` as the writing or renaming does."""
+    tmp = temporary_file(path)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

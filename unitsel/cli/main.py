@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
@@ -89,17 +88,12 @@ def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
     """Write through a temporary file in the same folder and rename when complete."""
     if path.parent and not path.parent.exists():
         raise UnitselError(f"{path}: the folder {path.parent} does not exist")
-    from unitsel.files import temporary_file
+    from unitsel.files import write_atomically
 
     try:
-        tmp = temporary_file(path)
+        write_atomically(path, write)
     except OSError as error:
         raise UnitselError(f"{path}: cannot write there ({error.strerror or error})") from None
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def _add_select(sub: argparse._SubParsersAction) -> None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import os
-import secrets
 from abc import ABC, abstractmethod
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import numpy as np
 
 from unitsel.errors import UnitselError
 from unitsel.export.track import MouthTrack
+from unitsel.files import write_atomically
 from unitsel.text.inventory import LANGUAGES
 
 #: Slack (seconds) when checking that cues are sorted and do not overlap.
@@ -137,13 +137,8 @@ def write_atomic(path: str | os.PathLike, text: str) -> None:
         raise UnitselError(f"{path}: this is a folder; give a file name for the cues")
     if not folder.is_dir():
         raise UnitselError(f"{path}: the folder {folder} does not exist; create it first")
-    tmp = folder / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.part"
     try:
-        with open(tmp, "x", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
+        write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n"))
     except OSError as error:
         raise UnitselError(f"{path}: cannot write the file: {error.strerror or error}") from None
-    finally:
-        tmp.unlink(missing_ok=True)
 
