@@ -22,7 +22,7 @@ from unitsel.alignment import (
     write_alignment,
     write_textgrid,
 )
-from unitsel.alignment.labels import PhoneInterval, phones_to_units, unit_label
+from unitsel.alignment.intervals import PhoneInterval, phones_to_units
 from unitsel.errors import AlignmentError
 from unitsel.text.inventory import (
     EN_CONSONANTS,
@@ -31,6 +31,7 @@ from unitsel.text.inventory import (
     ZH_INITIALS,
     UnitKind,
 )
+from unitsel.text.phone_labels import unit_label
 from unitsel.text.utterance import TimedUnit, Utterance, Word
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"

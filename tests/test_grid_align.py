@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from unitsel.alignment.base import is_silence
 from unitsel.alignment.grid import TICKS_PER_SECOND, GridAlignFormat
 from unitsel.errors import AlignmentError
 from unitsel.text.durations import DurationModel
 from unitsel.text.english import GRID_LETTER_NAMES, pronounce
+from unitsel.text.phone_labels import is_silence
 from unitsel.text.utterance import Utterance, Word
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"

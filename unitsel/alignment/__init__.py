@@ -12,21 +12,23 @@ json      ``.json``       :mod:`unitsel.alignment.json_format` (the documented f
 grid      ``.align``      :mod:`unitsel.alignment.grid` (GRID corpus, word level)
 ========  ==============  ==========================================================
 
-Phone labels are mapped to units by :mod:`unitsel.alignment.labels`. Adding a format is adding
-one module and listing an instance in :data:`FORMATS`.
+Phone intervals are checked and mapped to units by :mod:`unitsel.alignment.intervals`, with the
+phone-set mappings of :mod:`unitsel.text.phones_zh` and :mod:`unitsel.text.phones_en`. Adding a
+format is adding one module and listing an instance in :data:`FORMATS`.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from unitsel.alignment.base import AlignmentFormat, is_silence
+from unitsel.alignment.base import AlignmentFormat
 from unitsel.alignment.grid import GridAlignFormat
 from unitsel.alignment.htk import HtkLabFormat
 from unitsel.alignment.json_format import JsonFormat
 from unitsel.alignment.textgrid import TextGridFormat, write_textgrid
 from unitsel.errors import AlignmentError
 from unitsel.text.inventory import LANGUAGES
+from unitsel.text.phone_labels import is_silence
 from unitsel.text.utterance import Utterance
 
 #: Every known format, in the order used when sniffing a file's content.

@@ -11,15 +11,6 @@ from pathlib import Path
 
 from unitsel.text.utterance import Utterance
 
-#: Interval labels that mean silence in the alignments we read.
-SILENCE_LABELS = frozenset({"", "sil", "sp", "spn", "[sil]", "<eps>", "sil0", "silence", "pau",
-                            "<sil>", "#", "[sp]", "[spn]"})
-
-
-def is_silence(label: str) -> bool:
-    """True for the labels that aligners write for silence (case-insensitive)."""
-    return label.strip().lower() in SILENCE_LABELS
-
 
 class AlignmentFormat(ABC):
     """A file format of timed units.

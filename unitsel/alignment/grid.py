@@ -22,11 +22,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from unitsel.alignment.base import AlignmentFormat, is_silence
+from unitsel.alignment.base import AlignmentFormat
 from unitsel.errors import AlignmentError, PronunciationError
 from unitsel.text.durations import DurationModel
 from unitsel.text.english import GRID_LETTER_NAMES, pronounce
 from unitsel.text.inventory import SIL, Language, get_language
+from unitsel.text.phone_labels import is_silence
 from unitsel.text.utterance import TimedUnit, Utterance, Word
 
 #: Time units per second in GRID alignments.

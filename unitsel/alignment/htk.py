@@ -15,7 +15,7 @@ Reading
     is an error naming the line: a label file without times is a transcript, not an
     alignment. If a time has a decimal point (wavesurfer/Audacity-style ``0.25 0.41 a``) the
     whole file is read in seconds. Labels are mapped as in TextGrids
-    (:mod:`unitsel.alignment.labels`); gaps between lines are silence; out-of-order or
+    (:mod:`unitsel.alignment.intervals`); gaps between lines are silence; out-of-order or
     overlapping lines, negative times and unknown labels raise
     :class:`~unitsel.errors.AlignmentError` naming the file and line.
 
@@ -30,16 +30,11 @@ import re
 from pathlib import Path
 
 from unitsel.alignment.base import AlignmentFormat
-from unitsel.alignment.labels import (
-    PHONE_SETS,
-    PhoneInterval,
-    check_intervals,
-    fill_gaps,
-    phones_to_units,
-    unit_label,
-)
+from unitsel.alignment.intervals import PhoneInterval, check_intervals, fill_gaps, phones_to_units
 from unitsel.errors import AlignmentError
 from unitsel.text.inventory import get_language
+from unitsel.text.phone_labels import unit_label
+from unitsel.text.phones_zh import PHONE_SETS
 from unitsel.text.utterance import Utterance
 
 #: HTK time units per second (100 ns).
@@ -57,7 +52,7 @@ class HtkLabFormat(AlignmentFormat):
     Parameters
     ----------
     phone_set : {"auto", "pinyin", "ipa"}
-        Mandarin label convention (see :mod:`unitsel.alignment.labels`).
+        Mandarin label convention (see :mod:`unitsel.text.phones_zh`).
     """
 
     name = "htk"

@@ -54,7 +54,7 @@ from pathlib import Path
 from typing import Any
 
 from unitsel.alignment.base import AlignmentFormat
-from unitsel.alignment.labels import TIME_TOLERANCE
+from unitsel.alignment.intervals import TIME_TOLERANCE
 from unitsel.errors import AlignmentError
 from unitsel.text.inventory import LANGUAGES, UnitKind, get_language
 from unitsel.text.utterance import TimedUnit, Utterance, Word

@@ -7,8 +7,8 @@ Reading
     multi-speaker ``NAME - phones`` too), else the only interval tier; a tier named ``words``
     (or ``NAME - words``), if any, gives :attr:`Utterance.words` (its silence intervals are
     not words) and each unit's ``word`` is the word holding the unit's midpoint. Labels are
-    mapped by :mod:`unitsel.alignment.labels` (pinyin or MFA IPA for Mandarin, ARPAbet or MFA
-    IPA for English). Gaps between intervals, and from the tier's start to the first interval
+    mapped by :mod:`unitsel.alignment.intervals` (pinyin or MFA IPA for Mandarin, ARPAbet or
+    MFA IPA for English). Gaps between intervals, and from the tier's start to the first interval
     and from the last interval to the tier's end, are silence. Intervals out of order or
     overlapping, negative times, zero-length phones, unknown labels and a missing tier raise
     :class:`~unitsel.errors.AlignmentError` naming the file, tier and interval (1-based).
@@ -33,17 +33,12 @@ from praatio.data_classes.interval_tier import IntervalTier
 from praatio.data_classes.textgrid import Textgrid
 from praatio.utilities import textgrid_io
 
-from unitsel.alignment.base import AlignmentFormat, is_silence
-from unitsel.alignment.labels import (
-    PHONE_SETS,
-    PhoneInterval,
-    check_intervals,
-    fill_gaps,
-    phones_to_units,
-    unit_label,
-)
+from unitsel.alignment.base import AlignmentFormat
+from unitsel.alignment.intervals import PhoneInterval, check_intervals, fill_gaps, phones_to_units
 from unitsel.errors import AlignmentError
 from unitsel.text.inventory import get_language
+from unitsel.text.phone_labels import is_silence, unit_label
+from unitsel.text.phones_zh import PHONE_SETS
 from unitsel.text.utterance import Utterance, Word
 
 PHONE_TIER = "phones"
@@ -59,7 +54,7 @@ class TextGridFormat(AlignmentFormat):
     phone_tier, word_tier : str, optional
         Tier names to use instead of the automatic choice (case-insensitive).
     phone_set : {"auto", "pinyin", "ipa"}
-        Mandarin label convention (see :mod:`unitsel.alignment.labels`).
+        Mandarin label convention (see :mod:`unitsel.text.phones_zh`).
     text_format : {"long", "short"}
         Praat text format that :meth:`write` produces.
     """
