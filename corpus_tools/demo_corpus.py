@@ -82,7 +82,7 @@ class DemoRecording:
 def speech_available() -> bool:
     """Whether espeak-ng speech (``unitsel.speech.espeak.speak``) can be used."""
     try:
-        from unitsel.speech.espeak import speak  # noqa: F401
+        from unitsel.speech import speak  # noqa: F401
     except ImportError:
         return False
     return True
@@ -92,7 +92,7 @@ def timed_units(text: str, language: str, use_speech: bool
                 ) -> tuple[Utterance, np.ndarray | None, int | None]:
     """The sentence's timed units and, with speech, its samples and sample rate."""
     if use_speech:
-        from unitsel.speech.espeak import speak
+        from unitsel.speech import speak
 
         speech = speak(text, language)
         return speech.utterance, np.asarray(speech.samples, dtype=np.float32), speech.sample_rate

@@ -15,7 +15,7 @@ from corpus_tools import aligner
 from corpus_tools.aligner.cli import add_align_command
 from unitsel.alignment import read_alignment
 from unitsel.errors import AlignmentError, PronunciationError, TextError, UnitselError
-from unitsel.speech.espeak import speak, target_units
+from unitsel.speech import speak, target_units
 from unitsel.text.english import GRID_LETTER_NAMES
 from unitsel.text.pinyin import spell
 

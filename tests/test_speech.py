@@ -1,4 +1,4 @@
-"""espeak-ng speech with timed target units (unitsel.speech.espeak, DESIGN.md §3)."""
+"""espeak-ng speech with timed target units (unitsel.speech, DESIGN.md §3)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from unitsel.errors import PronunciationError, TextError
-from unitsel.speech.espeak import MIN_PAUSE_SECONDS, MIN_UNIT_SECONDS, Speech, speak
+from unitsel.speech import Speech, speak
+from unitsel.speech.espeak import MIN_UNIT_SECONDS
+from unitsel.speech.timing import MIN_PAUSE_SECONDS
 from unitsel.text import text_to_utterance
 from unitsel.text.durations import EDGE_PAUSE
 from unitsel.text.english import GRID_LETTER_NAMES
@@ -195,21 +197,21 @@ def test_bad_input(kwargs, error, needle):
 
 
 def test_splicing_silence_keeps_positions_consistent():
-    from unitsel.speech.espeak import _splice
+    from unitsel.speech.timing import splice
 
     samples = np.arange(10, dtype=np.float32) + 1
-    spliced = _splice(samples, [(4, 3)])
+    spliced = splice(samples, [(4, 3)])
     assert spliced.samples.tolist() == [1, 2, 3, 4, 0, 0, 0, 5, 6, 7, 8, 9, 10]
     assert spliced(2) == 2 and spliced(4) == 7 and spliced(4, before_insertion=True) == 4
     assert spliced(9) == 12
 
 
 def test_espeak_substitutions_are_assigned_to_our_units():
-    from unitsel.speech.espeak import _assign_by_edit_distance
+    from unitsel.speech.timing import assign_by_edit_distance
 
     # fed b l 'u: ; heard b l 'u: (same): one each
-    assert _assign_by_edit_distance(["b", "l", "u:"], ["b", "l", "'u:"]) == [0, 1, 2]
+    assert assign_by_edit_distance(["b", "l", "u:"], ["b", "l", "'u:"]) == [0, 1, 2]
     # espeak-ng turned t into a flap and inserted a glide: the flap is the t, the glide joins
     # the vowel before it
-    assert _assign_by_edit_distance(["r", "aI", "t", "@"], ["r", "'aI", ";", "t#", "@"]) == [
+    assert assign_by_edit_distance(["r", "aI", "t", "@"], ["r", "'aI", ";", "t#", "@"]) == [
         0, 1, 1, 2, 3]

@@ -262,7 +262,7 @@ def test_text_without_audio_uses_the_duration_model(synthesizer, tmp_path):
 
 
 def test_text_is_spoken_when_the_speech_engine_is_there(synthesizer, tmp_path):
-    pytest.importorskip("unitsel.speech.espeak")
+    pytest.importorskip("unitsel.speech")
     result = synthesizer.synthesize(text="place red by b one soon")
     assert result.audio is not None
     assert result.audio.duration == pytest.approx(result.utterance.end, abs=1e-3)

@@ -519,7 +519,7 @@ def _speak(text: str, lang: str, rate: float, model) -> tuple[Utterance, AudioTr
     """espeak-ng's timed units and audio for ``text`` (None when :mod:`unitsel.speech.espeak` is not
     installed)."""
     try:
-        from unitsel.speech.espeak import speak
+        from unitsel.speech import speak
     except ImportError:
         return None
     try:

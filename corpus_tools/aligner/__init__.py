@@ -69,7 +69,7 @@ from scipy.fft import dct, rfft
 from scipy.signal import resample_poly
 
 from unitsel.errors import AlignmentError, PronunciationError, TextError
-from unitsel.speech.espeak import (
+from unitsel.speech import (
     DEFAULT_WPM,
     MAX_WPM,
     MIN_WPM,
