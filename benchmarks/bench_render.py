@@ -152,7 +152,7 @@ def run_child(job: dict) -> dict:
 def long_job(sentences: Sequence[str], data: Path, folder: Path, seconds: float) -> dict:
     """Units and a wav of held-out sentences one after another, ``seconds`` long or more."""
     from unitsel.alignment import read_alignment
-    from unitsel.media.encode import AUDIO_RATE, AudioFeed, AudioTrack
+    from unitsel.media.audio import AUDIO_RATE, AudioFeed, AudioTrack
 
     units: list[list] = []
     wav = folder / "long.wav"

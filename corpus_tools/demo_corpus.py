@@ -11,10 +11,11 @@ sentence
    renders it with :class:`unitsel.parametric.demo_speaker.DemoSpeaker` (head motion and blinks
    seeded per
    recording);
-3. writes ``demo_NNN.mp4`` (H.264 through PyAV, with AAC audio when there is speech), its
-   ``demo_NNN.TextGrid`` (:func:`unitsel.alignment.textgrid.write_textgrid`) and
-   ``demo_NNN.lips.csv``: per frame the exact lip measurements of the landmarks the renderer
-   moved (:func:`unitsel.parametric.demo_speaker.ground_truth_lips`, canonical units) and the DVM
+3. writes ``demo_NNN.mp4`` (H.264 by :func:`unitsel.media.encode.encode_recording`, with AAC
+   audio when there is speech), its ``demo_NNN.TextGrid``
+   (:func:`unitsel.alignment.textgrid.write_textgrid`) and ``demo_NNN.lips.csv``: per frame
+   the exact lip measurements of the landmarks the renderer moved
+   (:func:`unitsel.parametric.demo_speaker.ground_truth_lips`, canonical units) and the DVM
    parameters.
 
 Then the recordings go through the normal indexer (:func:`corpus_tools.build.build_corpus`):
@@ -103,40 +104,15 @@ def timed_units(text: str, language: str, use_speech: bool
 
 def write_video(path: Path, frames: Iterable[np.ndarray], size: tuple[int, int], fps: int = FPS,
                 samples: np.ndarray | None = None, sample_rate: int | None = None) -> int:
-    """Encode RGB frames (streamed) as H.264 mp4 through PyAV, with AAC audio if given.
+    """Encode RGB frames (streamed) as H.264 mp4 (x264 at :data:`CRF`, preset ``veryfast``),
+    with AAC audio if given (:func:`unitsel.media.encode.encode_recording`).
 
     Returns the number of frames written.
     """
-    import av
+    from unitsel.media.encode import encode_recording
 
-    width, height = size
-    n = 0
-    with av.open(str(path), "w") as container:
-        video = container.add_stream("libx264", rate=fps)
-        video.width, video.height = width, height
-        video.pix_fmt = "yuv420p"
-        video.options = {"crf": str(CRF), "preset": "veryfast"}
-        audio = None
-        if samples is not None and sample_rate:
-            audio = container.add_stream("aac", rate=int(sample_rate), layout="mono")
-        for rgb in frames:
-            for packet in video.encode(av.VideoFrame.from_ndarray(rgb, format="rgb24")):
-                container.mux(packet)
-            n += 1
-        for packet in video.encode():
-            container.mux(packet)
-        if audio is not None:
-            frame = av.AudioFrame.from_ndarray(np.asarray(samples, np.float32)[None],
-                                               format="flt", layout="mono")
-            frame.sample_rate = int(sample_rate)
-            resampler = av.AudioResampler(format=audio.format.name, layout="mono",
-                                          rate=int(sample_rate))
-            for chunk in [*resampler.resample(frame), *resampler.resample(None)]:
-                for packet in audio.encode(chunk):
-                    container.mux(packet)
-            for packet in audio.encode():
-                container.mux(packet)
-    return n
+    return encode_recording(frames, path, size, fps, {"crf": str(CRF), "preset": "veryfast"},
+                            samples, sample_rate)
 
 
 def render_recording(text: str, stem: Path, language: str, seed: int, use_speech: bool,

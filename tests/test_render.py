@@ -214,11 +214,11 @@ def test_ping_pong_plays_forward_and_back():
 
 def test_video_frames_random_access_matches_sequential_decode(corpus, recording_frames,
                                                               monkeypatch):
-    import unitsel.render.background as background
+    import unitsel.media.video as video
 
-    monkeypatch.setattr(background, "CACHE_BYTES", 1)  # two blocks: seeks back every time
+    monkeypatch.setattr(video, "CACHE_BYTES", 1)  # two blocks: seeks back every time
     path = corpus.recordings[0].path
-    frames = background.VideoFrames(path, n_frames=len(recording_frames))
+    frames = video.VideoFrames(path, n_frames=len(recording_frames))
     order = [70, 3, 50, 20, 74, 0, 33, 16, 15, 60, 59, 58, 2]
     for index in order + list(range(len(recording_frames) - 1, -1, -9)):
         np.testing.assert_array_equal(frames.frame(index), recording_frames[index])
@@ -389,7 +389,8 @@ def _decode(path: Path) -> tuple[int, float, float | None]:
 
 
 def test_mp4_has_the_frames_rate_and_fitted_audio(tmp_path, recording_frames, corpus):
-    from unitsel.media.encode import AudioTrack, encode_video
+    from unitsel.media.audio import AudioTrack
+    from unitsel.media.encode import encode_video
 
     audio = AudioTrack.from_file(corpus.recordings[0].path)
     assert 2.9 < audio.duration < 3.1 and audio.channels in (1, 2)
@@ -421,7 +422,8 @@ def test_odd_sized_frames_are_cropped_to_even(tmp_path):
 
 
 def test_frames_dir_has_pngs_and_wav(tmp_path, recording_frames, corpus):
-    from unitsel.media.encode import FRAME_PATTERN, AudioTrack, write_frames
+    from unitsel.media.audio import AudioTrack
+    from unitsel.media.encode import FRAME_PATTERN, write_frames
 
     folder = tmp_path / "frames"
     audio = AudioTrack.from_file(corpus.recordings[0].path)
@@ -461,7 +463,8 @@ def test_an_interrupted_encode_leaves_nothing_behind(tmp_path, recording_frames)
 
 
 def test_bad_outputs_and_audio_are_clear_errors(tmp_path, recording_frames):
-    from unitsel.media.encode import AudioTrack, encode_video
+    from unitsel.media.audio import AudioTrack
+    from unitsel.media.encode import encode_video
 
     frames = recording_frames[:3]
     with pytest.raises(UnitselError, match="does not exist"):

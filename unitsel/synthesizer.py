@@ -53,7 +53,8 @@ from unitsel.errors import UnitselError
 from unitsel.export.cues import cues_from_utterance
 from unitsel.export.track import MouthTrack
 from unitsel.face.canonical import LOWER_FACE, PatchGeometry, lip_measurements
-from unitsel.media.encode import AudioTrack, EncodeStats, encode_video, render_ahead, write_frames
+from unitsel.media.audio import AudioTrack
+from unitsel.media.encode import EncodeStats, encode_video, render_ahead, write_frames
 from unitsel.render.background import (
     BACKGROUND_SECONDS,
     BackgroundStretch,

@@ -227,9 +227,7 @@ def load_audio(path: str | Path, sample_rate: int = SAMPLE_RATE) -> Audio:
     AlignmentError
         Naming the file: missing, not audio or video, without an audio track, or undecodable.
     """
-    import av
-
-    from unitsel.media.video import _ffmpeg_log  # keeps FFmpeg's own log off the terminal
+    from unitsel.media.audio import AudioFile, AudioReadError
 
     path = Path(path)
     source = str(path)
@@ -237,35 +235,24 @@ def load_audio(path: str | Path, sample_rate: int = SAMPLE_RATE) -> Audio:
         raise AlignmentError("no such audio or video file" if not path.exists()
                              else "not a file; give an audio or video file", source)
     chunks: list[np.ndarray] = []
-    offset = 0.0
-    with _ffmpeg_log():
+    try:
+        media = AudioFile(path)  # keeps FFmpeg's own log off the terminal
+    except (AudioReadError, OSError) as error:
+        reason = getattr(error, "strerror", None) or str(error)
+        raise AlignmentError(f"not a readable audio or video file ({reason}); give a wav, "
+                             "or a video with an audio track", source) from None
+    with media:
+        if media.channels is None:
+            raise AlignmentError(f"the file has no audio track ({media.stream_kinds}); the "
+                                 "aligner needs the speech", source)
+        offset = media.video_offset
         try:
-            container = av.open(source, mode="r")
-        except (av.FFmpegError, OSError) as error:
-            reason = getattr(error, "strerror", None) or str(error)
-            raise AlignmentError(f"not a readable audio or video file ({reason}); give a wav, "
-                                 "or a video with an audio track", source) from None
-        try:
-            if not container.streams.audio:
-                kinds = ", ".join(sorted({s.type for s in container.streams})) or "no streams"
-                raise AlignmentError(f"the file has no audio track ({kinds}); the aligner "
-                                     "needs the speech", source)
-            stream = container.streams.audio[0]
-            video = [s for s in container.streams.video if s.start_time is not None]
-            if video and stream.start_time is not None:
-                offset = float(stream.start_time * stream.time_base
-                               - video[0].start_time * video[0].time_base)
-            resampler = av.AudioResampler(format="flt", layout="mono", rate=sample_rate)
-            try:
-                for frame in container.decode(stream):
-                    chunks.extend(out.to_ndarray().reshape(-1) for out in resampler.resample(frame))
-                chunks.extend(out.to_ndarray().reshape(-1) for out in resampler.resample(None))
-            except av.FFmpegError as error:
-                if not chunks:
-                    raise AlignmentError(f"the audio track cannot be decoded ({error})",
-                                         source) from None
-        finally:
-            container.close()
+            for chunk in media.chunks(sample_rate, 1):
+                chunks.append(chunk.reshape(-1))
+        except AudioReadError as error:
+            if not chunks:
+                raise AlignmentError(f"the audio track cannot be decoded ({error})",
+                                     source) from None
     samples = np.concatenate(chunks).astype(np.float32) if chunks else np.zeros(0, np.float32)
     if not len(samples):
         raise AlignmentError("the audio track is empty", source)

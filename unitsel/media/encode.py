@@ -11,11 +11,10 @@ Video
 
 Audio
     Any file FFmpeg reads (wav, mp3, flac, m4a, or the audio track of a video) or samples in
-    memory (:class:`AudioTrack`), decoded and resampled with PyAV to 48 kHz (mono stays mono,
-    more channels become stereo) and encoded as AAC (:data:`AUDIO_BITRATE`,
-    :data:`AUDIO_OPTIONS`). The track is cut or
-    padded with silence to exactly the video's length (the caller decides whether a difference
-    is acceptable).
+    memory (:class:`unitsel.media.audio.AudioTrack`), decoded and resampled with PyAV to 48 kHz
+    (mono stays mono, more channels become stereo) and encoded as AAC (:data:`AUDIO_BITRATE`,
+    :data:`AUDIO_OPTIONS`). The track is cut or padded with silence to exactly the video's
+    length (the caller decides whether a difference is acceptable).
 
 Streaming and atomic output
     Frames and audio are pulled one at a time and muxed as they come (the audio is kept up with
@@ -23,6 +22,14 @@ Streaming and atomic output
     name next to the output (``.NAME.XXXX.part``) and renamed over it only when complete; on any
     error or interruption the partial file is removed. ``frames_dir`` output goes through a
     temporary folder the same way.
+
+Recordings (:func:`encode_recording`)
+    The demo corpus's recordings (:mod:`corpus_tools.demo_corpus`) are written plainly, as a
+    camera's file would be: FFmpeg's own RGB conversion, the x264 options given (x264's own
+    threads), no ``+faststart``, written in place; mono audio at its own sample rate, after the
+    video.
+
+PyAV is imported when a file is written.
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ import numpy as np
 
 from unitsel.errors import UnitselError
 from unitsel.files import temporary_file, temporary_folder
+from unitsel.media.audio import AUDIO_RATE, AudioFeed, AudioTrack, channel_layout
 
 VIDEO_CODEC = "libx264"
 VIDEO_OPTIONS = {"preset": "veryfast", "crf": "20"}
@@ -51,7 +59,6 @@ THREADED_ENCODE_PIXELS = 640 * 360
 other core, and on 2 cores a single encoder thread beside it gave ~20 % more frames/s than
 x264's own frame threads (``benchmarks/bench_render.py``)."""
 PIXEL_FORMAT = "yuv420p"
-AUDIO_RATE = 48000
 AUDIO_BITRATE = 128000
 AUDIO_OPTIONS = {"aac_coder": "fast"}
 """FFmpeg's AAC encoder with its fast coder: ~2.5x faster than the default two-loop search,
@@ -59,155 +66,6 @@ transparent for speech at 128 kb/s."""
 VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov")
 FRAME_PATTERN = "frame_{:06d}.png"
 AUDIO_FILE = "audio.wav"
-_READ_SAMPLES = 4096  # samples per chunk for in-memory audio
-
-
-# --- audio -----------------------------------------------------------------------------------
-
-
-def _layout_for(channels: int) -> str:
-    return "mono" if channels <= 1 else "stereo"
-
-
-class AudioTrack:
-    """Audio to mux: a media file's first audio stream, or samples in memory.
-
-    Use :meth:`from_file` or :meth:`from_samples`. :attr:`duration` is exact (a file is decoded
-    once to count its samples, which also finds damaged files before any video is made).
-
-    Attributes
-    ----------
-    duration : float
-        Seconds.
-    channels : int
-        1 or 2 (what is encoded).
-    source : str
-        The file, or ``"samples"``.
-    """
-
-    def __init__(self, source: str, duration: float, channels: int,
-                 chunks: Callable[[], Iterator[np.ndarray]]):
-        self.source = source
-        self.duration = float(duration)
-        self.channels = int(channels)
-        self._chunks = chunks
-
-    @classmethod
-    def from_file(cls, path: str | Path) -> AudioTrack:
-        """The first audio stream of ``path`` (wav, mp3, flac, a video's audio, ...).
-
-        Raises
-        ------
-        UnitselError
-            Missing or unreadable file, no audio stream, or no decodable sample.
-        """
-        import av
-
-        path = Path(path)
-        if not path.is_file():
-            raise UnitselError(f"{path}: no such audio file")
-        try:
-            with av.open(str(path)) as container:
-                if not container.streams.audio:
-                    raise UnitselError(f"{path}: has no audio stream; give a wav, mp3 or flac "
-                                       "file, or a video with sound")
-                stream = container.streams.audio[0]
-                channels = min(2, max(1, int(stream.codec_context.channels or 1)))
-                samples = 0
-                rate = None
-                for frame in container.decode(stream):
-                    samples += frame.samples
-                    rate = frame.sample_rate
-        except av.FFmpegError as error:
-            raise UnitselError(f"{path}: not a readable audio file ({error}); give a wav, mp3 "
-                               "or flac file, or a video with sound") from None
-        if not samples or not rate:
-            raise UnitselError(f"{path}: the audio stream has no decodable samples")
-        duration = samples / rate
-
-        def chunks() -> Iterator[np.ndarray]:
-            layout = _layout_for(channels)
-            resampler = av.AudioResampler(format="fltp", layout=layout, rate=AUDIO_RATE)
-            try:
-                with av.open(str(path)) as container:
-                    for frame in container.decode(container.streams.audio[0]):
-                        frame.pts = None
-                        for out in resampler.resample(frame):
-                            yield out.to_ndarray().reshape(channels, -1)
-                for out in resampler.resample(None):
-                    yield out.to_ndarray().reshape(channels, -1)
-            except av.FFmpegError as error:
-                raise UnitselError(f"{path}: decoding the audio failed ({error}); the file has "
-                                   "changed or is damaged") from None
-
-        return cls(str(path), duration, channels, chunks)
-
-    @classmethod
-    def from_samples(cls, samples: np.ndarray, sample_rate: int) -> AudioTrack:
-        """Samples in memory: ``(N,)`` mono or ``(N, C)``, float in [-1, 1] or int16."""
-        import av
-
-        data = np.asarray(samples)
-        if data.dtype.kind in "iu":
-            data = data.astype(np.float32) / float(np.iinfo(data.dtype).max)
-        data = data.astype(np.float32, copy=False)
-        if data.ndim == 1:
-            data = data[:, None]
-        if data.ndim != 2 or not len(data) or not sample_rate > 0:
-            raise UnitselError("audio samples must be a non-empty (N,) or (N, channels) array "
-                               "with a positive sample rate")
-        channels = 1 if data.shape[1] == 1 else 2
-        planar = np.ascontiguousarray(data[:, :channels].T)
-
-        def chunks() -> Iterator[np.ndarray]:
-            layout = _layout_for(channels)
-            resampler = av.AudioResampler(format="fltp", layout=layout, rate=AUDIO_RATE)
-            for start in range(0, planar.shape[1], _READ_SAMPLES):
-                piece = np.ascontiguousarray(planar[:, start:start + _READ_SAMPLES])
-                frame = av.AudioFrame.from_ndarray(piece, format="fltp", layout=layout)
-                frame.sample_rate = int(sample_rate)
-                for out in resampler.resample(frame):
-                    yield out.to_ndarray().reshape(channels, -1)
-            for out in resampler.resample(None):
-                yield out.to_ndarray().reshape(channels, -1)
-
-        return cls("samples", len(data) / float(sample_rate), channels, chunks)
-
-    def chunks(self) -> Iterator[np.ndarray]:
-        """The whole track as ``(channels, n)`` float32 chunks at :data:`AUDIO_RATE`."""
-        return self._chunks()
-
-
-class AudioFeed:
-    """An :class:`AudioTrack` handed out in pieces up to given times, cut or padded with silence
-    to exactly the times asked for (the encoder keeps the audio up with the video)."""
-
-    def __init__(self, audio: AudioTrack):
-        self.channels = audio.channels
-        self._chunks = audio.chunks()
-        self._buffer = np.zeros((audio.channels, 0), dtype=np.float32)
-        self._done = False
-        self.sent = 0
-
-    def until(self, seconds: float) -> np.ndarray | None:
-        """``(channels, n)`` samples from the previous call up to ``seconds`` (None if none)."""
-        wanted = round(seconds * AUDIO_RATE) - self.sent
-        if wanted <= 0:
-            return None
-        pieces, have = [self._buffer], self._buffer.shape[1]
-        while have < wanted and not self._done:
-            chunk = next(self._chunks, None)
-            if chunk is None:
-                self._done = True
-            else:
-                pieces.append(chunk)
-                have += chunk.shape[1]
-        if have < wanted:  # the track has ended: silence
-            pieces.append(np.zeros((self.channels, wanted - have), dtype=np.float32))
-        joined = np.concatenate(pieces, axis=1) if len(pieces) > 1 else pieces[0]
-        out, self._buffer = joined[:, :wanted], joined[:, wanted:]
-        self.sent += wanted
-        return np.ascontiguousarray(out, dtype=np.float32)
 
 
 # --- rendering ahead ---------------------------------------------------------------------------
@@ -380,7 +238,7 @@ def encode_video(
                 video.codec_context.time_base = 1 / rate
                 if audio is not None:
                     sound = container.add_stream("aac", rate=AUDIO_RATE,
-                                                 layout=_layout_for(audio.channels))
+                                                 layout=channel_layout(audio.channels))
                     sound.bit_rate = AUDIO_BITRATE
                     sound.options = dict(AUDIO_OPTIONS)
                     feed = AudioFeed(audio)
@@ -427,13 +285,75 @@ def _mux_audio(container, stream, feed: AudioFeed, samples: np.ndarray | None) -
 
     if samples is None or not samples.shape[1]:
         return
-    layout = _layout_for(samples.shape[0])
+    layout = channel_layout(samples.shape[0])
     frame = av.AudioFrame.from_ndarray(samples, format="fltp", layout=layout)
     frame.sample_rate = AUDIO_RATE
     frame.pts = feed.sent - samples.shape[1]
     frame.time_base = Fraction(1, AUDIO_RATE)
     for packet in stream.encode(frame):
         container.mux(packet)
+
+
+def encode_recording(
+    frames: Iterable[np.ndarray],
+    path: str | Path,
+    size: tuple[int, int],
+    fps: int,
+    options: dict[str, str],
+    samples: np.ndarray | None = None,
+    sample_rate: int | None = None,
+) -> int:
+    """Encode RGB frames (streamed) plainly as an H.264 mp4, with AAC audio if given.
+
+    Parameters
+    ----------
+    frames : iterable of ndarray, shape (height, width, 3), uint8
+    path : str or Path
+        The mp4, written in place (not atomically).
+    size : (int, int)
+        Width and height of the frames (even).
+    fps : int
+    options : dict
+        libx264 options, as they are (e.g. ``{"crf": "18", "preset": "veryfast"}``).
+    samples : ndarray, shape (N,), optional
+        Mono audio, float in [-1, 1]; encoded as AAC at ``sample_rate`` after the video.
+    sample_rate : int, optional
+
+    Returns
+    -------
+    int
+        The number of frames written.
+    """
+    import av
+
+    width, height = size
+    n = 0
+    with av.open(str(path), "w") as container:
+        video = container.add_stream(VIDEO_CODEC, rate=fps)
+        video.width, video.height = width, height
+        video.pix_fmt = PIXEL_FORMAT
+        video.options = dict(options)
+        audio = None
+        if samples is not None and sample_rate:
+            audio = container.add_stream("aac", rate=int(sample_rate), layout="mono")
+        for rgb in frames:
+            for packet in video.encode(av.VideoFrame.from_ndarray(rgb, format="rgb24")):
+                container.mux(packet)
+            n += 1
+        for packet in video.encode():
+            container.mux(packet)
+        if audio is not None:
+            frame = av.AudioFrame.from_ndarray(np.asarray(samples, np.float32)[None],
+                                               format="flt", layout="mono")
+            frame.sample_rate = int(sample_rate)
+            resampler = av.AudioResampler(format=audio.format.name, layout="mono",
+                                          rate=int(sample_rate))
+            for chunk in [*resampler.resample(frame), *resampler.resample(None)]:
+                for packet in audio.encode(chunk):
+                    container.mux(packet)
+            for packet in audio.encode():
+                container.mux(packet)
+    return n
 
 
 # --- PNG frames --------------------------------------------------------------------------------
@@ -515,14 +435,15 @@ def write_frames(
 
 
 __all__ = [
-    "AUDIO_RATE",
+    "AUDIO_BITRATE",
+    "AUDIO_OPTIONS",
     "FRAME_PATTERN",
+    "THREADED_ENCODE_PIXELS",
     "VIDEO_OPTIONS",
-    "AudioFeed",
-    "AudioTrack",
     "EncodeStats",
     "check_frames_dir",
     "check_video_path",
+    "encode_recording",
     "encode_video",
     "render_ahead",
     "write_frames",

@@ -1,26 +1,43 @@
-"""Decoding recordings with PyAV: stream facts and RGB frames (DESIGN.md §6).
+"""Decoding recordings with PyAV: stream facts, frames in order, random access (DESIGN.md §6).
 
 Any container and codec FFmpeg reads (mp4, mov, avi, mkv, webm, MPEG-1/2 program streams, ...).
 Frame times come from the presentation timestamps, shifted so that the first frame is at 0;
 a display-matrix rotation (phone videos) is applied, so frames come out upright.
 
 FFmpeg's own log (for example MPEG-1's "ac-tex damaged" concealment warnings) never reaches the
-terminal: while a file is decoded it is captured through ``av.logging``, and only the demuxer's
-reports of a cut-off or corrupt stream are used, to raise :class:`UnitselError`.
+terminal: while a file is decoded it is captured (:func:`unitsel.media.log.ffmpeg_log`), and
+only the demuxer's reports of a cut-off or corrupt stream are used, to raise
+:class:`UnitselError`.
+
+Sequential reading
+    :class:`VideoReader`, :func:`probe` and :func:`iter_frames`: one pass over every frame.
+
+Random access (:class:`VideoFrames`, the background track of DESIGN.md §5.3)
+    Frames are decoded when first needed, in blocks of :data:`BLOCK_FRAMES`, and a few blocks
+    are kept (at most :data:`CACHE_BYTES`): a forward pass decodes straight through, a
+    backward pass seeks to a key frame before the block (checked against the frames'
+    timestamps; when a seek lands late it seeks further back, down to re-opening the file). A
+    short stretch stays cached entirely, so it is decoded once.
+
+PyAV is imported when a file is opened.
 """
 
 from __future__ import annotations
 
-import threading
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+import contextlib
+from collections import OrderedDict
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import av
 import numpy as np
 
 from unitsel.errors import UnitselError
+from unitsel.media.log import LogMessage, ffmpeg_log
+
+if TYPE_CHECKING:
+    import av
 
 THREADED_DECODE_PIXELS = 640 * 360
 """Frame area from which threaded decoding and RGB conversion pay (below it, thread hand-over
@@ -75,59 +92,16 @@ class VideoInfo:
     audio: AudioRef | None
 
 
+BLOCK_FRAMES = 16
+"""Frames :class:`VideoFrames` decodes at a time."""
+CACHE_BYTES = 160 * 2**20
+"""Most bytes of decoded frames one :class:`VideoFrames` keeps."""
+
+
 # --- FFmpeg's log -----------------------------------------------------------------------------
 
 
-class _LogSink:
-    """One process-wide capture of FFmpeg's log while any of our decoders is open.
-
-    ``av.logging.Capture`` is a stack and the log level is global, so overlapping decoders
-    (nested generators) share a single capture; each reads the messages logged since it opened.
-    """
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._users = 0
-        self._capture: av.logging.Capture | None = None
-        self._previous_level: int | None = None
-        self.messages: list[tuple[int, str, str]] = []
-
-    def open(self) -> int:
-        with self._lock:
-            if self._users == 0:
-                self._previous_level = av.logging.get_level()
-                av.logging.set_level(av.logging.WARNING)
-                self._capture = av.logging.Capture(local=False)
-                self.messages = self._capture.__enter__()
-            self._users += 1
-            return len(self.messages)
-
-    def close(self) -> None:
-        with self._lock:
-            self._users -= 1
-            if self._users == 0 and self._capture is not None:
-                self._capture.__exit__(None, None, None)
-                self._capture = None
-                av.logging.set_level(self._previous_level)
-
-    def since(self, start: int) -> list[tuple[int, str, str]]:
-        return list(self.messages[start:])
-
-
-_LOG = _LogSink()
-
-
-@contextmanager
-def _ffmpeg_log() -> Iterator[Callable[[], list[tuple[int, str, str]]]]:
-    """Capture FFmpeg's log; yields a function returning the messages logged so far."""
-    start = _LOG.open()
-    try:
-        yield lambda: _LOG.since(start)
-    finally:
-        _LOG.close()
-
-
-def _truncation_reason(messages: list[tuple[int, str, str]], container_name: str) -> str | None:
+def _truncation_reason(messages: list[LogMessage], container_name: str) -> str | None:
     """The demuxer's report of a cut-off or corrupt stream, if it made one."""
     demuxer_names = {container_name, *container_name.split(",")}
     for _level, name, message in messages:
@@ -141,6 +115,8 @@ def _truncation_reason(messages: list[tuple[int, str, str]], container_name: str
 
 
 def _open(path: Path) -> av.container.InputContainer:
+    import av
+
     if not path.exists():
         raise UnitselError(f"{path}: no such video file")
     if not path.is_file():
@@ -164,6 +140,8 @@ def _ffmpeg_message(error: Exception) -> str:
 
 
 def _video_stream(container: av.container.InputContainer, path: Path) -> av.video.VideoStream:
+    import av
+
     streams = [s for s in container.streams.video
                if not (s.disposition & av.stream.Disposition.attached_pic)]
     if not streams:
@@ -220,7 +198,7 @@ class VideoReader:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self._log = _ffmpeg_log()
+        self._log = ffmpeg_log()
         self._logged = self._log.__enter__()
         try:
             self._container = _open(self.path)
@@ -235,6 +213,8 @@ class VideoReader:
         self._closed = False
 
     def _start(self) -> None:
+        import av
+
         path, container = self.path, self._container
         stream = self._stream = _video_stream(container, path)
         # Small frames: one thread for decoding and for the RGB conversion (handing a small
@@ -276,6 +256,8 @@ class VideoReader:
                               audio=audio_ref)
 
     def _next_frame(self, decoded: int) -> av.VideoFrame | None:
+        import av
+
         try:
             return next(self._decoder)
         except StopIteration:
@@ -368,3 +350,187 @@ def iter_frames(path: str | Path) -> Iterator[tuple[float, np.ndarray]]:
     """
     with VideoReader(path) as reader:
         yield from reader.frames()
+
+
+# --- random access --------------------------------------------------------------------------
+
+
+class VideoFrames:
+    """Random access to the RGB frames of one video, decoded lazily (module docstring).
+
+    Use as a context manager, or :meth:`close` it.
+
+    Parameters
+    ----------
+    path : str or Path
+    n_frames : int, optional
+        Frames the video has, when known (else the container's count).
+    """
+
+    def __init__(self, path: str | Path, n_frames: int | None = None):
+        self.path = Path(path)
+        info = probe(self.path)
+        self.fps = info.fps
+        self.width, self.height = info.width, info.height
+        self.n_frames = int(n_frames if n_frames is not None else info.n_frames)
+        frame_bytes = max(1, self.width * self.height * 3)
+        self._capacity = max(2, CACHE_BYTES // (BLOCK_FRAMES * frame_bytes))
+        self._cache: OrderedDict[int, list[np.ndarray]] = OrderedDict()
+        self._container = None
+        self._log = None
+        self._decoder = None
+        self._stream = None
+        self._first_pts: int | None = None
+        self._next = 0  # index of the next frame the decoder will give
+        self._pending: tuple[int, np.ndarray] | None = None
+
+    # -- public --
+
+    def frame(self, index: int) -> np.ndarray:
+        """RGB frame ``index`` (``0 .. n_frames - 1``), read-only (cached)."""
+        if not 0 <= index < max(self.n_frames, 1):
+            raise IndexError(f"{self.path}: frame {index} of {self.n_frames}")
+        block = index // BLOCK_FRAMES
+        frames = self._cache.get(block)
+        if frames is None:
+            frames = self._decode_block(block)
+            self._cache[block] = frames
+            while len(self._cache) > self._capacity:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(block)
+        return frames[index - block * BLOCK_FRAMES]
+
+    def close(self) -> None:
+        self._close_container()
+        self._cache.clear()
+
+    def __enter__(self) -> VideoFrames:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- decoding --
+
+    def _reopen(self) -> None:
+        self._close_container()
+        self._log = ffmpeg_log()  # FFmpeg's warnings ("ac-tex damaged") stay off the terminal
+        self._log.__enter__()
+        self._container = _open(self.path)
+        self._stream = _video_stream(self._container, self.path)
+        self._stream.codec_context.thread_count = 1
+        self._decoder = self._container.decode(self._stream)
+        self._next = 0
+        self._pending = None
+        first = self._read()
+        if first is None:
+            raise UnitselError(f"{self.path}: no decodable frame")
+        self._pending = first
+
+    def _close_container(self) -> None:
+        if self._container is not None:
+            with contextlib.suppress(Exception):
+                self._container.close()
+            self._container = None
+        if self._log is not None:
+            self._log.__exit__(None, None, None)
+            self._log = None
+
+    def _index_of(self, frame) -> int:
+        if frame.pts is None or self._first_pts is None or self._stream.time_base is None:
+            return self._next
+        return round(float((frame.pts - self._first_pts) * self._stream.time_base) * self.fps)
+
+    def _read(self) -> tuple[int, np.ndarray] | None:
+        if self._pending is not None:
+            item, self._pending = self._pending, None
+            self._next = item[0] + 1
+            return item
+        import av
+
+        try:
+            frame = next(self._decoder)
+        except StopIteration:
+            return None
+        except av.FFmpegError as error:
+            raise UnitselError(f"{self.path}: decoding failed near frame {self._next} "
+                               f"({error}); the file is damaged") from None
+        if self._first_pts is None:
+            self._first_pts = frame.pts
+        index = self._index_of(frame)
+        rgb = frame.to_ndarray(format="rgb24")
+        steps = _rotation_steps(frame.rotation)
+        rgb = np.ascontiguousarray(np.rot90(rgb, steps) if steps else rgb)
+        rgb.setflags(write=False)
+        self._next = index + 1
+        return index, rgb
+
+    def _seek(self, index: int) -> None:
+        """Position the decoder at or before frame ``index``."""
+        if self._container is None or index == 0 or self._first_pts is None:
+            self._reopen()
+            return
+        stream = self._stream
+        back = 1.0
+        while True:
+            seconds = index / self.fps - back
+            if seconds <= 0:
+                self._reopen()
+                return
+            target = self._first_pts + int(seconds / float(stream.time_base))
+            try:
+                self._container.seek(target, stream=stream, backward=True, any_frame=False)
+            except Exception:  # a container that cannot seek: decode from the start
+                self._reopen()
+                return
+            self._decoder = self._container.decode(stream)
+            self._pending = None
+            self._next = -1
+            first = self._read()
+            if first is not None and first[0] <= index:
+                self._pending = first
+                self._next = first[0]
+                return
+            back *= 2.0
+
+    def _decode_block(self, block: int) -> list[np.ndarray]:
+        start = block * BLOCK_FRAMES
+        stop = min(start + BLOCK_FRAMES, max(self.n_frames, start + 1))
+        if self._container is None or not (self._next <= start <= self._next + 2 * BLOCK_FRAMES):
+            self._seek(start)
+        slots: list[np.ndarray | None] = [None] * (stop - start)
+        while True:
+            item = self._read()
+            if item is None:
+                break
+            index, rgb = item
+            if index < start:
+                continue
+            if index >= stop:
+                self._pending = item
+                self._next = index
+                break
+            slots[index - start] = rgb
+            if index == stop - 1:
+                break
+        known = [k for k, s in enumerate(slots) if s is not None]
+        if not known:
+            raise UnitselError(f"{self.path}: frames {start}–{stop - 1} cannot be decoded; the "
+                               "file is damaged or shorter than it says")
+        # a frame the decoder skipped (timestamp gap) shows its nearest decoded neighbour
+        return [slots[min(known, key=lambda j, k=k: abs(j - k))] if s is None else s
+                for k, s in enumerate(slots)]
+
+
+__all__ = [
+    "BLOCK_FRAMES",
+    "CACHE_BYTES",
+    "THREADED_DECODE_PIXELS",
+    "AudioRef",
+    "VideoFrames",
+    "VideoInfo",
+    "VideoReader",
+    "iter_frames",
+    "probe",
+]

@@ -20,7 +20,8 @@ from unitsel.errors import UnitselError
 from unitsel.export.cues import cues_from_utterance
 from unitsel.export.track import MouthTrack
 from unitsel.face.canonical import MEAN_SHAPE
-from unitsel.media.encode import AudioTrack, EncodeStats, encode_video, write_frames
+from unitsel.media.audio import AudioTrack
+from unitsel.media.encode import EncodeStats, encode_video, write_frames
 from unitsel.parametric.demo_speaker import DemoSpeaker, MouthGeometry
 from unitsel.parametric.dvm import DynamicVisemeModel, ParameterTrack
 from unitsel.render.timewarp import output_frame_count

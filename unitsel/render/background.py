@@ -26,17 +26,12 @@ Ping-pong
     natural head motion and blinks continue for any length without a jump.
 
 Decoding
-    Frames are decoded when first needed, in blocks of :data:`BLOCK_FRAMES`, and a few blocks
-    are kept (at most :data:`CACHE_BYTES`): a forward pass decodes straight through, a
-    backward pass seeks to a key frame before the block (checked against the frames'
-    timestamps; when a seek lands late it seeks further back, down to re-opening the file). A
-    short corpus stretch stays cached entirely, so it is decoded once.
+    The stretch's frames are decoded when first needed by :class:`unitsel.media.video.VideoFrames`
+    (in blocks, a few kept; a short corpus stretch stays cached entirely, so it is decoded once).
 """
 
 from __future__ import annotations
 
-import contextlib
-from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +49,7 @@ from unitsel.face.canonical import (
     to_canonical_transform,
     warp_patch,
 )
+from unitsel.media.video import VideoFrames, iter_frames, probe
 
 BACKGROUND_SECONDS = 1.0
 """Length of the default background stretch (s): long enough to carry natural head motion,
@@ -61,9 +57,6 @@ short enough to fit in a corpus recording's silences."""
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 """Background files with these endings are still photos; anything else is opened as video."""
-
-BLOCK_FRAMES = 16
-CACHE_BYTES = 160 * 2**20
 
 
 def ping_pong(k: np.ndarray | int, fps: float, source_fps: float, length: int) -> np.ndarray:
@@ -80,181 +73,6 @@ def ping_pong(k: np.ndarray | int, fps: float, source_fps: float, length: int) -
     period = 2 * (length - 1)
     phase = position % period
     return np.where(phase < length, phase, period - phase)
-
-
-# --- decoding ------------------------------------------------------------------------------
-
-
-class VideoFrames:
-    """Random access to the RGB frames of one video, decoded lazily (module docstring).
-
-    Parameters
-    ----------
-    path : str or Path
-    n_frames : int, optional
-        Frames the video has, when known (else the container's count).
-    """
-
-    def __init__(self, path: str | Path, n_frames: int | None = None):
-        from unitsel.media.video import probe
-
-        self.path = Path(path)
-        info = probe(self.path)
-        self.fps = info.fps
-        self.width, self.height = info.width, info.height
-        self.n_frames = int(n_frames if n_frames is not None else info.n_frames)
-        frame_bytes = max(1, self.width * self.height * 3)
-        self._capacity = max(2, CACHE_BYTES // (BLOCK_FRAMES * frame_bytes))
-        self._cache: OrderedDict[int, list[np.ndarray]] = OrderedDict()
-        self._container = None
-        self._log = None
-        self._decoder = None
-        self._stream = None
-        self._first_pts: int | None = None
-        self._next = 0  # index of the next frame the decoder will give
-        self._pending: tuple[int, np.ndarray] | None = None
-
-    # -- public --
-
-    def frame(self, index: int) -> np.ndarray:
-        """RGB frame ``index`` (``0 .. n_frames - 1``), read-only (cached)."""
-        if not 0 <= index < max(self.n_frames, 1):
-            raise IndexError(f"{self.path}: frame {index} of {self.n_frames}")
-        block = index // BLOCK_FRAMES
-        frames = self._cache.get(block)
-        if frames is None:
-            frames = self._decode_block(block)
-            self._cache[block] = frames
-            while len(self._cache) > self._capacity:
-                self._cache.popitem(last=False)
-        else:
-            self._cache.move_to_end(block)
-        return frames[index - block * BLOCK_FRAMES]
-
-    def close(self) -> None:
-        self._close_container()
-        self._cache.clear()
-
-    def __enter__(self) -> VideoFrames:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    # -- decoding --
-
-    def _open(self) -> None:
-        from unitsel.media.video import _ffmpeg_log, _open, _video_stream
-
-        self._close_container()
-        self._log = _ffmpeg_log()  # FFmpeg's warnings ("ac-tex damaged") stay off the terminal
-        self._log.__enter__()
-        self._container = _open(self.path)
-        self._stream = _video_stream(self._container, self.path)
-        self._stream.codec_context.thread_count = 1
-        self._decoder = self._container.decode(self._stream)
-        self._next = 0
-        self._pending = None
-        first = self._read()
-        if first is None:
-            raise UnitselError(f"{self.path}: no decodable frame")
-        self._pending = first
-
-    def _close_container(self) -> None:
-        if self._container is not None:
-            with contextlib.suppress(Exception):
-                self._container.close()
-            self._container = None
-        if self._log is not None:
-            self._log.__exit__(None, None, None)
-            self._log = None
-
-    def _index_of(self, frame) -> int:
-        if frame.pts is None or self._first_pts is None or self._stream.time_base is None:
-            return self._next
-        return round(float((frame.pts - self._first_pts) * self._stream.time_base) * self.fps)
-
-    def _read(self) -> tuple[int, np.ndarray] | None:
-        if self._pending is not None:
-            item, self._pending = self._pending, None
-            self._next = item[0] + 1
-            return item
-        import av
-
-        from unitsel.media.video import _rotation_steps
-
-        try:
-            frame = next(self._decoder)
-        except StopIteration:
-            return None
-        except av.FFmpegError as error:
-            raise UnitselError(f"{self.path}: decoding failed near frame {self._next} "
-                               f"({error}); the file is damaged") from None
-        if self._first_pts is None:
-            self._first_pts = frame.pts
-        index = self._index_of(frame)
-        rgb = frame.to_ndarray(format="rgb24")
-        steps = _rotation_steps(frame.rotation)
-        rgb = np.ascontiguousarray(np.rot90(rgb, steps) if steps else rgb)
-        rgb.setflags(write=False)
-        self._next = index + 1
-        return index, rgb
-
-    def _seek(self, index: int) -> None:
-        """Position the decoder at or before frame ``index``."""
-        if self._container is None or index == 0 or self._first_pts is None:
-            self._open()
-            return
-        stream = self._stream
-        back = 1.0
-        while True:
-            seconds = index / self.fps - back
-            if seconds <= 0:
-                self._open()
-                return
-            target = self._first_pts + int(seconds / float(stream.time_base))
-            try:
-                self._container.seek(target, stream=stream, backward=True, any_frame=False)
-            except Exception:  # a container that cannot seek: decode from the start
-                self._open()
-                return
-            self._decoder = self._container.decode(stream)
-            self._pending = None
-            self._next = -1
-            first = self._read()
-            if first is not None and first[0] <= index:
-                self._pending = first
-                self._next = first[0]
-                return
-            back *= 2.0
-
-    def _decode_block(self, block: int) -> list[np.ndarray]:
-        start = block * BLOCK_FRAMES
-        stop = min(start + BLOCK_FRAMES, max(self.n_frames, start + 1))
-        if self._container is None or not (self._next <= start <= self._next + 2 * BLOCK_FRAMES):
-            self._seek(start)
-        slots: list[np.ndarray | None] = [None] * (stop - start)
-        while True:
-            item = self._read()
-            if item is None:
-                break
-            index, rgb = item
-            if index < start:
-                continue
-            if index >= stop:
-                self._pending = item
-                self._next = index
-                break
-            slots[index - start] = rgb
-            if index == stop - 1:
-                break
-        known = [k for k, s in enumerate(slots) if s is not None]
-        if not known:
-            raise UnitselError(f"{self.path}: frames {start}–{stop - 1} cannot be decoded; the "
-                               "file is damaged or shorter than it says")
-        # a frame the decoder skipped (timestamp gap) shows its nearest decoded neighbour
-        return [slots[min(known, key=lambda j, k=k: abs(j - k))] if s is None else s
-                for k, s in enumerate(slots)]
 
 
 # --- background frames ---------------------------------------------------------------------
@@ -513,8 +331,6 @@ def file_background(path: str | Path, fps: float,
         close = lambda: None  # noqa: E731
         notes: list[str] = []
     else:
-        from unitsel.media.video import iter_frames, probe
-
         info = probe(path)
         video_fps = info.fps
         track = track_face(iter_gray(rgb for _time, rgb in iter_frames(path)), video_fps)
@@ -551,7 +367,6 @@ __all__ = [
     "BackgroundFrame",
     "BackgroundStretch",
     "BackgroundTrack",
-    "VideoFrames",
     "choose_background_stretch",
     "corpus_background",
     "file_background",
