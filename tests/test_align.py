@@ -12,6 +12,7 @@ import pytest
 from scipy.signal import resample_poly
 
 from corpus_tools import aligner
+from corpus_tools.aligner import dtw
 from corpus_tools.aligner.cli import add_align_command
 from unitsel.alignment import read_alignment
 from unitsel.errors import AlignmentError, PronunciationError, TextError, UnitselError
@@ -91,10 +92,10 @@ def test_coarse_to_fine_dtw_matches_the_banded_one(monkeypatch):
     x = base[::2]
     y = np.repeat(base, 1, axis=0)
     direct_i, direct_j = aligner.dtw_path(x, y)
-    monkeypatch.setattr(aligner, "MAX_DIRECT_CELLS", 1000)  # force coarse to fine
+    monkeypatch.setattr(dtw, "MAX_DIRECT_CELLS", 1000)  # force coarse to fine
     fine_i, fine_j = aligner.dtw_path(x, y)
-    frame_direct = aligner._frame_map(direct_i, direct_j, len(x))
-    frame_fine = aligner._frame_map(fine_i, fine_j, len(x))
+    frame_direct = aligner.frame_map(direct_i, direct_j, len(x))
+    frame_fine = aligner.frame_map(fine_i, fine_j, len(x))
     assert np.median(np.abs(frame_direct - frame_fine)) <= 1.0
 
 

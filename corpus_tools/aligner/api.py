@@ -1,0 +1,187 @@
+"""The aligner's API: recordings + transcripts → timed units, both stages (DESIGN.md §8).
+
+:func:`align` (one recording), :func:`align_many` (several recordings of one speaker, sharing
+the speaker adaptation), :func:`align_audio` (decoded audio), and the naive baseline of the
+evaluation (:func:`even_alignment`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from corpus_tools.aligner.dtw import dtw_align
+from corpus_tools.aligner.features import (
+    SAMPLE_RATE,
+    Audio,
+    analysis_samples,
+    hmm_features,
+    load_audio,
+    voiced_span,
+)
+from corpus_tools.aligner.hmm import adapt_alignments
+from corpus_tools.aligner.transcript import LetterNames, read_transcript, retime, tidy_bounds
+from unitsel.errors import PronunciationError, TextError
+from unitsel.speech.espeak import target_units
+from unitsel.text.utterance import Utterance
+
+
+def _with_source(error: TextError, source: str | None) -> TextError:
+    """The front end's error with the transcript file named first."""
+    if source is None:
+        return error
+    if isinstance(error, PronunciationError):
+        return PronunciationError(f"{source}: {error}", error.words)
+    return TextError(f"{source}: {error}")
+
+
+def align_audio(
+    audios: Sequence[Audio],
+    texts: Sequence[str],
+    lang: str,
+    *,
+    letter_names: LetterNames | None = None,
+    adapt: bool = True,
+    transcript_sources: Sequence[str | None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Utterance]:
+    """Align decoded recordings of one speaker to their texts (both stages).
+
+    Parameters
+    ----------
+    audios : sequence of Audio
+    texts : sequence of str
+        One transcript per recording.
+    lang : {"zh", "en"}
+    letter_names : mapping, optional
+        See :func:`~corpus_tools.aligner.dtw.dtw_align`.
+    adapt : bool
+        Run stage 2 (speaker adaptation over all the recordings).
+    transcript_sources : sequence of str or None, optional
+        Where each text came from, for error messages.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each recording's stage 1.
+
+    Raises
+    ------
+    TextError, PronunciationError, AlignmentError
+        As :func:`align`; the message names the file at fault.
+    """
+    if len(audios) != len(texts):
+        raise ValueError(f"{len(audios)} recordings but {len(texts)} transcripts")
+    sources = list(transcript_sources or [None] * len(texts))
+    first = []
+    for n, (audio, text, source) in enumerate(zip(audios, texts, sources, strict=True)):
+        try:
+            first.append(dtw_align(audio, text, lang, letter_names=letter_names))
+        except TextError as error:
+            raise _with_source(error, source) from None
+        if progress is not None:
+            progress(n + 1, len(audios))
+    if not adapt:
+        return first
+    features = [hmm_features(analysis_samples(audio), SAMPLE_RATE) for audio in audios]
+    return adapt_alignments(first, features)
+
+
+def align_many(
+    pairs: Sequence[tuple[str | Path, str | Path]],
+    lang: str,
+    *,
+    letter_names: LetterNames | None = None,
+    adapt: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Utterance]:
+    """Align several recordings of one speaker, each to its transcript; the speaker adaptation
+    (stage 2) shares its unit models across all of them, which is worth more the more speech
+    they hold (a corpus's recordings together, rather than one by one).
+
+    Parameters
+    ----------
+    pairs : sequence of (media, transcript)
+        As the arguments of :func:`align`.
+    lang, letter_names, adapt, progress
+        See :func:`align_audio`.
+
+    Returns
+    -------
+    list of Utterance
+        One per pair, in order.
+    """
+    texts, sources, audios = [], [], []
+    for _, transcript in pairs:
+        text, source = read_transcript(transcript)
+        texts.append(text)
+        sources.append(source)
+    for media, _ in pairs:
+        audios.append(load_audio(media))
+    return align_audio(audios, texts, lang, letter_names=letter_names, adapt=adapt,
+                       transcript_sources=sources, progress=progress)
+
+
+def align(
+    media_path: str | Path,
+    transcript: str | Path,
+    lang: str,
+    *,
+    letter_names: LetterNames | None = None,
+    adapt: bool = True,
+) -> Utterance:
+    """Time-align a transcript to the speech of a recording.
+
+    Parameters
+    ----------
+    media_path : str or Path
+        A wav (or any audio file FFmpeg reads) or a video with an audio track.
+    transcript : str or Path
+        A text file, or the text itself (see the module docstring).
+    lang : {"zh", "en"}
+    letter_names : mapping, optional
+        English pronunciations of one-letter words
+        (:data:`~unitsel.text.english.GRID_LETTER_NAMES` for GRID's "zed").
+    adapt : bool
+        Refine with unit models trained on this recording (stage 2).
+
+    Returns
+    -------
+    Utterance
+        One unit per target unit of the front end (the labels of
+        :func:`~unitsel.text.text_to_utterance`), ``sil`` at both ends covering the
+        silence before and after the speech, the units tiling the audio from 0 to its end, and
+        the words with their times. ``source`` is the media file.
+
+    Raises
+    ------
+    TextError, PronunciationError
+        A missing or unreadable transcript file, text the front end cannot read, or words it
+        cannot pronounce (all named).
+    AlignmentError
+        Unreadable or silent audio (naming the file), or a transcript that cannot fit it (with
+        both durations).
+    """
+    return align_many([(media_path, transcript)], lang, letter_names=letter_names,
+                      adapt=adapt)[0]
+
+
+def even_alignment(
+    audio: Audio,
+    text: str,
+    lang: str,
+    *,
+    letter_names: LetterNames | None = None,
+) -> Utterance:
+    """The naive baseline of the evaluation (DESIGN.md §8): the target units spread evenly
+    between the start and end of the speech
+    (:func:`~corpus_tools.aligner.features.voiced_span`), ``sil`` before and after."""
+    samples = analysis_samples(audio)
+    start, end = voiced_span(samples, SAMPLE_RATE, audio.path)
+    template = target_units(text, lang, letter_names=letter_names)
+    total = len(samples) / SAMPLE_RATE
+    inner = len(template.units) - 2  # time_plan puts sil at both edges
+    bounds = np.concatenate([[0.0], np.linspace(start, end, inner + 1), [total]])
+    return retime(template, tidy_bounds(bounds, total), audio.path)
+
+
+__all__ = ["align", "align_audio", "align_many", "even_alignment"]
