@@ -98,7 +98,7 @@ CACHE_BYTES = 160 * 2**20
 """Most bytes of decoded frames one :class:`VideoFrames` keeps."""
 
 
-# --- FFmpeg's log -----------------------------------------------------------------------------
+# --- truncated files -------------------------------------------------------------------------
 
 
 def _truncation_reason(messages: list[LogMessage], container_name: str) -> str | None:
