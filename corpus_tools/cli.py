@@ -178,6 +178,9 @@ def _add_info(sub: argparse._SubParsersAction) -> None:
 
 def describe_corpus(corpus) -> str:
     """The ``info`` text of an open corpus."""
+    from unitsel.select.confusion import corpus_trees
+    from unitsel.select.hardness import corpus_hardness
+
     units = corpus.units
     counts = corpus.stats.get("counts", {})
     coverage = corpus.coverage
@@ -212,7 +215,7 @@ def describe_corpus(corpus) -> str:
     few = corpus.few_clips
     lines.append(f"labels with fewer than 3 clips ({len(few)}): "
                  + (" ".join(f"{label}({coverage[label]})" for label in few) or "none"))
-    hardness = corpus.hardness
+    hardness = corpus_hardness(corpus)
     lines.append(f"hardness: {len(hardness.estimated)} labels estimated from the corpus, "
                  "the others keep their defaults (estimated / default):")
     est = sorted(hardness.estimated, key=lambda label: -hardness[label])
@@ -220,7 +223,7 @@ def describe_corpus(corpus) -> str:
         lines.append("  " + "  ".join(
             f"{label:>4} {hardness[label]:.2f}/{hardness.defaults.get(label, float('nan')):.2f}"
             for label in est[i:i + 6]))
-    trees = corpus.trees
+    trees = corpus_trees(corpus)
     for name, tree in trees.trees.items():
         lines.append(f"confusion tree {name} ({trees.source}): {len(tree)} leaves"
                      + _closest_pairs(tree, skip=set(trees.imputed)))

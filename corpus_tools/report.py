@@ -19,6 +19,8 @@ import numpy as np
 from corpus_tools.stats import MIN_CLIPS
 from unitsel.corpus import Corpus, RecordingInfo
 from unitsel.errors import UnitselError
+from unitsel.select.confusion import corpus_trees
+from unitsel.select.hardness import corpus_hardness
 
 
 def _figure(width: float, height: float):
@@ -89,7 +91,7 @@ def plot_unit_counts(corpus: Corpus, path: Path) -> Path:
 
 def plot_hardness(corpus: Corpus, path: Path) -> Path:
     """Hardness per label: estimated (where measured) next to the inventory default."""
-    hardness = corpus.hardness
+    hardness = corpus_hardness(corpus)
     labels = [label for label in corpus.labels if label in hardness.defaults]
     default = np.array([hardness.defaults[label] for label in labels])
     estimated = np.array([hardness[label] if label in hardness.estimated else np.nan
@@ -139,7 +141,7 @@ def write_report(corpus: Corpus, out_dir: Path, recordings: Sequence[str] | None
         name = _safe_name(f"lips_{recording.id}_{Path(recording.path).stem}.png")
         written.append(plot_lip_tracks(corpus, recording, out_dir / name))
     written.append(plot_unit_counts(corpus, out_dir / "unit_counts.png"))
-    written.append(corpus.trees.plot(out_dir / "trees.png"))
+    written.append(corpus_trees(corpus).plot(out_dir / "trees.png"))
     written.append(plot_hardness(corpus, out_dir / "hardness.png"))
     page = ["<!doctype html><meta charset='utf-8'>",
             f"<title>corpus report: {html.escape(str(corpus.path))}</title>",

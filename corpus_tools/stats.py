@@ -6,9 +6,9 @@
   alignment, not the face).
 - **Unit features**: one mouth-shape vector per usable clip (:func:`unit_features`).
 - **Hardness**: H(u) estimated from those features
-  (:func:`unitsel.select.confusion.estimate_hardness`;
+  (:func:`unitsel.select.hardness.estimate_hardness`;
   labels with fewer than :data:`MIN_CLIPS` clips keep the inventory default, and the stored
-  :class:`~unitsel.select.confusion.Hardness` says which were estimated).
+  :class:`~unitsel.select.hardness.Hardness` says which were estimated).
 - **Confusion trees**: clustered from the per-label mean features
   (:func:`unitsel.select.confusion.trees_from_samples`).
 - **Shape ranges**: min and max of inner-lip height, outer-lip height and lip width over every
@@ -41,7 +41,8 @@ from typing import Any
 import numpy as np
 
 from unitsel.corpus import Corpus, CorpusShapeRanges
-from unitsel.select.confusion import default_hardness, estimate_hardness, trees_from_samples
+from unitsel.select.confusion import trees_from_samples
+from unitsel.select.hardness import default_hardness, estimate_hardness
 from unitsel.text import get_language
 from unitsel.text.durations import DurationModel
 

@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 
 from unitsel.corpus import Corpus, recover_interrupted
+from unitsel.select.confusion import corpus_trees
+from unitsel.select.hardness import corpus_hardness
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
@@ -234,7 +236,7 @@ def test_contiguity(stats_corpus):
 
 def test_bilabials_are_among_the_hardest_consonants(stats_corpus):
     with Corpus.open(stats_corpus) as corpus:
-        h = corpus.hardness
+        h = corpus_hardness(corpus)
         assert {"P", "B", "M"} <= h.estimated
         # Rank among consonants with at least 5 clips: in 18 sentences a label with 3 clips is
         # often one word in one context, which looks alike by construction.
@@ -253,7 +255,7 @@ def test_bilabials_are_among_the_hardest_consonants(stats_corpus):
 
 def test_bilabials_merge_together_before_joining_other_consonants(stats_corpus):
     with Corpus.open(stats_corpus) as corpus:
-        trees = corpus.trees
+        trees = corpus_trees(corpus)
         assert trees.source == "corpus"
         tree = trees.trees["consonants"]
         assert not {"P", "B", "M"} & set(trees.imputed)  # measured, not placed by class

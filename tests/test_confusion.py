@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -11,17 +13,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from unitsel.select.confusion import (
-    MOUTH_FEATURES,
-    SEQUENCE_POSITIONS,
     ConfusionTree,
     ConfusionTrees,
-    Hardness,
-    default_features,
-    default_hardness,
+    cophenetic_matrix,
     default_trees,
-    estimate_hardness,
+    is_valid_linkage,
     trees_from_samples,
 )
+from unitsel.select.hardness import Hardness, default_hardness, estimate_hardness
+from unitsel.select.viseme_tables import MOUTH_FEATURES, SEQUENCE_POSITIONS, default_features
 from unitsel.text.inventory import get_language
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -382,3 +382,40 @@ def test_any_tree_is_an_ultrametric_in_unit_range(features):
                                                                   for b in labels])
     again = ConfusionTree.from_json(tree.to_json())
     assert np.array_equal(again.matrix, m)
+
+
+# --- stored linkages without SciPy's clustering ----------------------------------------------
+
+
+@settings(max_examples=100, deadline=None)
+@given(feature_sets())
+def test_cophenetic_matrix_and_validity_agree_with_scipy(features):
+    from scipy.cluster import hierarchy
+    from scipy.spatial.distance import squareform
+
+    tree = ConfusionTree.from_features("t", features)
+    z = np.array(tree.linkage)
+    if len(tree) < 2:
+        return
+    assert np.array_equal(cophenetic_matrix(z), squareform(hierarchy.cophenet(z)))
+    assert is_valid_linkage(z) == hierarchy.is_valid_linkage(z) == True  # noqa: E712
+    reused = [(-1, 0, z[0, 0])] if len(z) > 1 else []  # a cluster merged twice
+    for row, column, value in [(0, 0, -1.0), (0, 2, -0.5), (0, 3, len(z) + 2.0),
+                               (0, 1, float(len(z) + 1)), *reused]:
+        broken = z.copy()
+        broken[row, column] = value
+        assert is_valid_linkage(broken) == hierarchy.is_valid_linkage(broken), (row, column)
+
+
+def test_stored_trees_are_read_without_scipy_clustering(tmp_path):
+    stored = tmp_path / "trees.json"
+    stored.write_text(default_trees("zh").to_json(), encoding="utf-8")
+    code = ("import sys\n"
+            "from unitsel.select.confusion import ConfusionTrees\n"
+            f"trees = ConfusionTrees.from_json(open({str(stored)!r}, encoding='utf-8').read())\n"
+            "assert trees.distance('b', 'p') == 0.0 and trees.distance('b', 'a') == 1.0\n"
+            "print('scipy.cluster' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"

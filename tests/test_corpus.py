@@ -28,6 +28,8 @@ from unitsel.corpus import (
     recover_interrupted,
 )
 from unitsel.errors import UnitselError
+from unitsel.select.confusion import corpus_trees
+from unitsel.select.hardness import corpus_hardness
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
@@ -190,15 +192,15 @@ def test_statistics_are_stored_with_the_corpus(small):
         assert corpus.coverage["M"] == 1 and corpus.coverage["B"] == 1
         assert corpus.coverage["ZH"] == 0 and "ZH" in corpus.few_clips
         assert "sil" not in corpus.few_clips  # 4 usable silences
-        assert corpus.hardness.estimated == {"sil"}  # the only label with 3 clips
-        assert corpus.hardness["B"] == corpus.hardness.defaults["B"]
+        assert corpus_hardness(corpus).estimated == {"sil"}  # the only label with 3 clips
+        assert corpus_hardness(corpus)["B"] == corpus_hardness(corpus).defaults["B"]
         ranges = corpus.shape_ranges
         lips = corpus.lips
         assert ranges.h_min == pytest.approx(float(np.nanmin(lips[:, 1])))
         assert ranges.w_max == pytest.approx(float(np.nanmax(lips[:, 2])))
         assert corpus.duration_model.language == "en"
         assert corpus.duration_model.means["sil"] == pytest.approx(0.08)
-        assert set(corpus.trees.trees) == {"consonants", "vowels"}
+        assert set(corpus_trees(corpus).trees) == {"consonants", "vowels"}
         assert corpus.stats["counts"]["lost_frames"] == 2
 
 
@@ -377,7 +379,7 @@ def test_mandarin_units_keep_tone_and_kind(tmp_path):
         assert corpus.units["tone"].tolist() == [0, 0, 3, 0]
         assert corpus.units["kind"].tolist() == ["sil", "initial", "final", "initial"]
         assert corpus.context(2) == {-2: "sil", -1: "n", 1: "h", 2: "sil"}
-        assert set(corpus.trees.trees) == {"initials", "finals"}
+        assert set(corpus_trees(corpus).trees) == {"initials", "finals"}
         assert corpus.coverage["zh"] == 0 and "iii" in corpus.few_clips
     with pytest.raises(UnitselError, match="'zh' corpus"):
         CorpusWriter(tmp_path / "ZH", "en", PATCH, append=True)

@@ -1,4 +1,4 @@
-"""Unit selection over a real corpus (unitsel.select.selection, ``unitsel select``): one clip per
+"""Unit selection over a real corpus (unitsel.select.lattice, ``unitsel select``): one clip per
 unit,
 natural runs, cost parts, backoff, the one-frame floor and bad input (DESIGN.md §4)."""
 
@@ -18,8 +18,10 @@ from unitsel import text_to_utterance
 from unitsel.alignment import read_alignment
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
-from unitsel.select.confusion import default_trees
-from unitsel.select.selection import Selection, build_lattice, nearest_labels, select_units
+from unitsel.select.confusion import corpus_trees, default_trees
+from unitsel.select.hardness import corpus_hardness
+from unitsel.select.lattice import build_lattice, nearest_labels, select_units
+from unitsel.select.selection import Selection
 from unitsel.text import get_language
 from unitsel.text.utterance import CONTEXT_OFFSETS, Utterance
 
@@ -132,7 +134,7 @@ def test_held_out_sentence_gets_one_clip_per_unit(corpus):
 
 def test_total_is_the_sum_of_the_parts_and_matches_the_formulas(corpus):
     utterance = grid_utterance(HELD_OUT_AA)
-    trees, hardness = corpus.trees, corpus.hardness
+    trees, hardness = corpus_trees(corpus), corpus_hardness(corpus)
     for alpha in (0.0, 0.3, 1.0):
         selection = select_units(corpus, utterance, alpha=alpha)
         assert selection.total_cost == pytest.approx(selection.parts_total(), abs=1e-9)
@@ -159,7 +161,7 @@ def test_no_random_path_is_cheaper(corpus):
     utterance = grid_utterance(HELD_OUT)
     lattice = build_lattice(corpus, utterance)
     selection = lattice.select(alpha=0.5)
-    trees, hardness = corpus.trees, corpus.hardness
+    trees, hardness = corpus_trees(corpus), corpus_hardness(corpus)
     rng = np.random.default_rng(7)
     offsets = lattice.lattice.offsets
     for _ in range(100):
@@ -170,13 +172,80 @@ def test_no_random_path_is_cheaper(corpus):
         assert cost >= selection.total_cost - 1e-6
 
 
+# --- given clips (SelectionLattice.evaluate) -------------------------------------------------
+
+
+@pytest.mark.parametrize(("alpha", "gamma"), [(0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (0.2, 0.3)])
+def test_evaluating_the_searched_clips_gives_the_searched_selection(corpus, alpha, gamma):
+    lattice = build_lattice(corpus, grid_utterance(HELD_OUT_AA))  # with a backoff
+    searched = lattice.select(alpha=alpha, gamma=gamma)
+    evaluated = lattice.evaluate(searched.clips, alpha=alpha, gamma=gamma)
+    assert evaluated.total_cost == searched.total_cost
+    mine, theirs = evaluated.to_dict(), searched.to_dict()
+    assert [u.pop("candidates") for u in mine["units"]] == [1] * len(searched)
+    for u in theirs["units"]:
+        del u["candidates"]
+    assert mine == theirs  # every cost part, run and report field
+    assert evaluated.backoffs and evaluated.backoff_offers == searched.backoff_offers
+
+
+def test_other_clips_cost_at_least_as_much_as_the_searched_ones(corpus):
+    utterance = grid_utterance(HELD_OUT)
+    lattice = build_lattice(corpus, utterance)
+    best = lattice.select(alpha=0.5)
+    trees, hardness = corpus_trees(corpus), corpus_hardness(corpus)
+    rng = np.random.default_rng(11)
+    offsets = lattice.lattice.offsets
+    for _ in range(30):
+        clips = [int(lattice.unit_ids[rng.integers(offsets[n], offsets[n + 1])])
+                 for n in range(len(utterance))]
+        evaluated = lattice.evaluate(clips, alpha=0.5)
+        assert list(evaluated.clips) == clips
+        assert evaluated.total_cost >= best.total_cost
+        assert evaluated.total_cost == pytest.approx(evaluated.parts_total(), abs=1e-9)
+        cost = path_cost(corpus, utterance, clips, 0.5, best.weights.backoff_weight, trees,
+                         hardness)
+        assert evaluated.total_cost == pytest.approx(cost, abs=1e-5)
+        check_runs(corpus, evaluated)
+
+
+def test_a_clip_of_another_label_pays_the_backoff_term(corpus):
+    utterance = grid_utterance(HELD_OUT)
+    lattice = build_lattice(corpus, utterance)
+    clips = list(lattice.select().clips)
+    trees, hardness = corpus_trees(corpus), corpus_hardness(corpus)
+    n = next(k for k, u in enumerate(utterance.units) if u.label == "B")
+    clips[n] = int(corpus.clips_of("M")[0])  # not a candidate of its column
+    evaluated = lattice.evaluate(clips, alpha=0.5)
+    unit = evaluated.units[n]
+    assert unit.clip == clips[n] and unit.clip_label == "M" and unit.backoff
+    assert unit.backoff_distance == pytest.approx(trees.distance("B", "M"))
+    assert unit.backoff_cost == pytest.approx(evaluated.weights.backoff_weight
+                                              * trees.distance("B", "M"))
+    cost = path_cost(corpus, utterance, clips, 0.5, evaluated.weights.backoff_weight, trees,
+                     hardness)
+    assert evaluated.total_cost == pytest.approx(cost, abs=1e-5)
+
+
+def test_evaluate_refuses_clips_it_cannot_join(corpus):
+    lattice = build_lattice(corpus, grid_utterance(HELD_OUT))
+    clips = lattice.select().clips
+    with pytest.raises(ValueError, match=f"{len(clips) - 1} clips for {len(clips)} target units"):
+        lattice.evaluate(clips[:-1])
+    for bad_clip in (-1, corpus.n_units):
+        bad = clips.copy()
+        bad[0] = bad_clip
+        with pytest.raises(ValueError, match=rf"clips \[{bad_clip}\] .* cannot be joined"):
+            lattice.evaluate(bad)
+
+
 def test_selected_contexts_beat_random_same_label_choices(corpus):
     """Over several held-out sentences, the search's VD sum (at alpha = 1, context only, and at
     the default alpha) is below the average VD sum of random clips of the same labels."""
     corpus_names = {Path(r.path).stem for r in corpus.recordings}
     held_out = [p.stem for p in sorted((GRID / "align").glob("*.align"))[::40]
                 if p.stem not in corpus_names][:6]
-    trees, hardness = corpus.trees, corpus.hardness
+    trees, hardness = corpus_trees(corpus), corpus_hardness(corpus)
     rng = np.random.default_rng(3)
     for alpha in (1.0, 0.5):
         chosen_sums, random_sums = [], []
@@ -224,7 +293,7 @@ def test_backoff_when_a_label_is_excluded(corpus):
     selection = select_units(corpus, utterance, exclude_labels=["IY"])
     available = [x for x in get_language("en").labels()
                  if x != "IY" and corpus.clips_of(x).size]
-    offered, distance = nearest_labels("IY", available, corpus.trees)
+    offered, distance = nearest_labels("IY", available, corpus_trees(corpus))
     assert selection.backoff_offers == {"IY": offered}
     assert selection.excluded == ("IY",)
     iy = [u for u in selection.units if u.label == "IY"]
@@ -235,7 +304,7 @@ def test_backoff_when_a_label_is_excluded(corpus):
         assert u.backoff_cost == pytest.approx(selection.weights.backoff_weight * distance)
     # The offered labels are the nearest vowels in the corpus tree: no other vowel is closer.
     vowels = [x for x in available if get_language("en").info(x).tree == "vowels"]
-    assert distance == pytest.approx(min(corpus.trees.distance("IY", x) for x in vowels))
+    assert distance == pytest.approx(min(corpus_trees(corpus).distance("IY", x) for x in vowels))
     assert "IY->" in selection.summary() and "IY->" in selection.explain()
     assert selection.total_cost == pytest.approx(selection.parts_total(), abs=1e-9)
     # A free backoff is still reported.
@@ -254,7 +323,7 @@ def test_backoff_for_labels_the_small_corpus_lacks(corpus):
     assert len(selection.backoffs) == len(aa)
     # CH is not in the corpus's consonant tree (no clip of its viseme class): the nearest
     # labels then come from the default trees and the penalty is the full w_b * 1.
-    assert "CH" not in corpus.trees.trees["consonants"] and corpus.clips_of("CH").size == 0
+    assert "CH" not in corpus_trees(corpus).trees["consonants"] and corpus.clips_of("CH").size == 0
     target = Utterance.from_labels("en", [("sil", 0.0, 0.2), ("CH", 0.2, 0.3), ("IY", 0.3, 0.5),
                                           ("sil", 0.5, 0.8)])
     selection = select_units(corpus, target)

@@ -184,7 +184,7 @@ def test_mouth_track_matches_the_frames(rendered, corpus):
 
 
 def test_render_of_a_given_selection_is_what_synthesize_makes(synthesizer):
-    from unitsel.select.selection import select_units
+    from unitsel.select.lattice import select_units
 
     result = synthesizer.synthesize(alignment=alignment(HELD_OUT[1]))
     other = select_units(synthesizer.corpus, result.utterance, alpha=0.0)

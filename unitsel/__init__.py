@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from unitsel.corpus import Corpus
 from unitsel.errors import AlignmentError, TextError, UnitselError
-from unitsel.select.confusion import ConfusionTree, ConfusionTrees, Hardness, default_trees
-from unitsel.select.selection import Selection, select_units
+from unitsel.select.confusion import ConfusionTree, ConfusionTrees, default_trees
+from unitsel.select.hardness import Hardness
+from unitsel.select.lattice import select_units
+from unitsel.select.selection import Selection
 from unitsel.synthesizer import SynthesisResult, Synthesizer
 from unitsel.text import get_language, text_to_utterance
 from unitsel.text.durations import DurationModel

@@ -66,7 +66,8 @@ from unitsel.render.composite import BLENDS, CompositeLayers, Compositor
 from unitsel.render.morph import MorphMesh, blend_shapes, morph_layers
 from unitsel.render.timewarp import ClipTimes, TimeWarp, output_frame_count, time_warp
 from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, CostWeights
-from unitsel.select.selection import Selection, corpus_fps, select_units
+from unitsel.select.lattice import corpus_fps, select_units
+from unitsel.select.selection import Selection
 from unitsel.text.utterance import Utterance
 
 AUDIO_TOLERANCE = 0.25
@@ -231,7 +232,7 @@ class Synthesizer:
         A photo or video of the speaker to composite onto; default the corpus stretch that
         needs the least correction (:func:`unitsel.render.background.choose_background_stretch`).
     alpha, gamma, backoff_weight, prune_to
-        The selection's weights (:func:`unitsel.select.selection.select_units`).
+        The selection's weights (:func:`unitsel.select.lattice.select_units`).
     colour_match : bool
         Match the patch's colour and brightness to the background around the mask.
     background_seconds : float

@@ -143,7 +143,7 @@ def _add_select(sub: argparse._SubParsersAction) -> None:
 
 def _run_select(args: argparse.Namespace) -> int:
     from unitsel.corpus import Corpus
-    from unitsel.select.selection import select_units
+    from unitsel.select.lattice import select_units
 
     if args.alignment and args.text:
         raise UnitselError("give either TEXT or --alignment FILE, not both")

@@ -1,4 +1,4 @@
-"""Visual confusion trees (视觉混淆树) and unit hardness (DESIGN.md §4).
+"""Visual confusion trees (视觉混淆树) (DESIGN.md §4).
 
 Confusion trees
     Agglomerative clustering (``scipy.cluster.hierarchy``, average linkage, Euclidean) of per-unit
@@ -15,87 +15,11 @@ Confusion trees
     of the finals/vowels tree (``UnitInfo.tree``).
 
 Default trees (:func:`default_trees`)
-    Built from the static viseme classes (DESIGN.md §3). Each class has a prototype mouth shape,
-    eight values in [0, 1] (:data:`MOUTH_FEATURES`); a unit's feature vector is its class sequence
-    (``UnitInfo.sequence``, e.g. ``ia`` = (14, 8)) resampled by linear interpolation to three
-    positions (start, middle, end) and concatenated, so a single-class unit holds its shape
-    throughout and a compound final sits between its component vowels. Units of one class have
-    identical vectors and merge first (at height 0, D = 0).
-
-    Prototype mouth shapes. Columns: jaw opening, lip opening (vertical aperture), lip width
-    (0 pursed, 0.5 rest, 1 spread), rounding/protrusion, lip closure (1 lips pressed together),
-    labiodental contact (lower lip on upper teeth), teeth visible, tongue visible.
-
-    Mandarin, the seed's 20 classes:
-
-    ==  ==================  ====  ====  =====  =====  =====  =====  =====  ======  ===========
-    id  units               jaw   lips  width  round  close  labio  teeth  tongue  reasoning
-    ==  ==================  ====  ====  =====  =====  =====  =====  =====  ======  ===========
-    0   neutral (sil)       0.10  0.05  0.50   0.10   0.60   0      0      0       relaxed lips
-                                                                                   lightly
-                                                                                   together
-    1   b p m               0.15  0     0.50   0.10   1      0      0      0       lips must
-                                                                                   close
-    2   f                   0.15  0.10  0.50   0      0      1      0.60   0       lower lip on
-                                                                                   upper teeth
-    3   d t n l             0.30  0.30  0.55   0.05   0      0      0.50   0.30    tongue tip at
-                                                                                   the ridge,
-                                                                                   lips free
-    4   g k h               0.35  0.30  0.50   0.05   0      0      0.40   0       tongue back,
-                                                                                   lips free
-    5   j q x               0.15  0.15  0.75   0.10   0      0      0.80   0.10    spread, teeth
-                                                                                   near closed
-    6   zh ch sh r          0.20  0.20  0.40   0.50   0      0      0.50   0.10    retroflex,
-                                                                                   slight
-                                                                                   protrusion
-    7   z c s               0.10  0.10  0.70   0.05   0      0      0.90   0.10    teeth together
-                                                                                   and visible
-    8   a ang               1     1     0.60   0      0      0      0.30   0.20    widest open
-    9   ai an               0.80  0.75  0.70   0      0      0      0.40   0.20    open, spreading
-    10  ao                  0.80  0.75  0.40   0.45   0      0      0.20   0.10    open, rounding
-    11  e eng               0.45  0.40  0.60   0.05   0      0      0.40   0.10    mid, unrounded
-    12  ei en               0.35  0.30  0.70   0      0      0      0.50   0.10    mid-close,
-                                                                                   spread
-    13  er                  0.40  0.35  0.45   0.30   0      0      0.40   0.20    mid, curled
-                                                                                   tongue
-    14  i, -i after z/c/s   0.10  0.15  0.90   0      0      0      0.70   0       close, widest
-                                                                                   spread
-    15  o                   0.50  0.45  0.25   0.80   0      0      0.10   0       mid, rounded
-    16  ou                  0.40  0.35  0.25   0.75   0      0      0.10   0       mid, rounded
-    17  u                   0.15  0.10  0.10   1      0      0      0      0       close, most
-                                                                                   rounded
-    18  ü                   0.10  0.10  0.15   0.90   0      0      0.10   0       close, rounded
-    19  -i after zh/ch/sh/r 0.20  0.20  0.50   0.30   0      0      0.50   0.10    like zh ch sh
-                                                                                   r, less round
-    ==  ==================  ====  ====  =====  =====  =====  =====  =====  ======  ===========
-
-    English, the 11 Jeffers & Barley classes plus silence (``unitsel.text.inventory``):
-
-    ==  =======================  ====  ====  =====  =====  =====  =====  =====  ======
-    id  units                    jaw   lips  width  round  close  labio  teeth  tongue
-    ==  =======================  ====  ====  =====  =====  =====  =====  =====  ======
-    0   neutral (sil)            0.10  0.05  0.50   0.10   0.60   0      0      0
-    1   f v                      0.15  0.10  0.50   0      0      1      0.60   0
-    2   er ow r w uh uw          0.25  0.20  0.20   0.85   0      0      0.10   0
-    3   b p m                    0.15  0     0.50   0.10   1      0      0      0
-    4   aw                       0.75  0.70  0.40   0.45   0      0      0.20   0.10
-    5   dh th                    0.20  0.20  0.55   0      0      0      0.80   1
-    6   ch jh sh zh              0.20  0.25  0.35   0.60   0      0      0.60   0
-    7   oy ao                    0.60  0.55  0.30   0.70   0      0      0.10   0
-    8   s z                      0.10  0.10  0.70   0.05   0      0      0.90   0.10
-    9   aa ae ah ay eh ey ih     0.55  0.50  0.70   0      0      0      0.50   0.10
-        iy y
-    10  d l n t                  0.30  0.30  0.55   0.05   0      0      0.50   0.30
-    11  g k ng hh                0.35  0.30  0.50   0.05   0      0      0.40   0
-    ==  =======================  ====  ====  =====  =====  =====  =====  =====  ======
-
-    Reasoning for English as for Mandarin: 1 labiodental, 2 rounded and protruded (w, r, the
-    back rounded vowels and r-coloured er), 3 bilabial closure, 4 an open vowel closing to round
-    (as Mandarin ao), 5 the tongue tip between the teeth, 6 protruded post-alveolars, 7 open
-    rounded, 8 teeth together (as z c s), 9 the broad unrounded-vowel class (prototype in the
-    middle of its range, from open aa to spread iy), 10 and 11 tongue-only consonants (as
-    Mandarin d t n l and g k h). Class 4 is listed for completeness: ``AW`` moves 9 → 2 and
-    diphthongs use their sequence.
+    Built from the static viseme classes (DESIGN.md §3): each unit's feature vector is its
+    class sequence of prototype mouth shapes resampled to start, middle and end
+    (:func:`unitsel.select.viseme_tables.default_features`, where the prototype tables and their
+    reasoning are). Units of one class have identical vectors and merge first (at height 0,
+    D = 0).
 
 Corpus trees (:func:`trees_from_samples`)
     The same clustering of a corpus's own per-unit mean features. A label with fewer than
@@ -105,11 +29,11 @@ Corpus trees (:func:`trees_from_samples`)
     e.g. ``iang`` at ``ia``), else those of its static viseme class; with neither it is left out.
     :attr:`ConfusionTrees.imputed` records which labels were placed and from which.
 
-Hardness (:func:`estimate_hardness`)
-    H(u) = clip(1 − mean_k |f_k − mean(f_u)|² / mean over all instances |f − mean(f)|², 0, 1),
-    the pooled spread taken over every instance given. A unit that looks the same in every
-    context is hard. Labels with fewer than ``min_count`` instances keep their default; the
-    :class:`Hardness` result stores both and says which labels were estimated.
+Stored trees (:func:`corpus_trees`)
+    A corpus stores its trees as JSON (the ``trees`` statistics): the leaves, their features
+    and the linkage, so reading them back does not cluster again. SciPy's clustering is
+    imported only to cluster or to draw a tree; the cophenetic distances of a stored linkage are
+    read off its merges directly (the same merge heights).
 """
 
 from __future__ import annotations
@@ -122,97 +46,18 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.cluster import hierarchy
-from scipy.spatial.distance import pdist
 
+from unitsel.select.statistics import FORMAT_VERSION, check_format, sample_arrays
+from unitsel.select.viseme_tables import default_features
 from unitsel.text.inventory import Language, get_language
-
-#: Names of the prototype mouth-shape features, in vector order (values in [0, 1]).
-MOUTH_FEATURES = (
-    "jaw_opening",
-    "lip_opening",
-    "lip_width",
-    "rounding",
-    "lip_closure",
-    "labiodental",
-    "teeth_visible",
-    "tongue_visible",
-)
-
-#: Positions a unit's class sequence is resampled to (start, middle, end).
-SEQUENCE_POSITIONS = 3
-
-_NEUTRAL = (0.10, 0.05, 0.50, 0.10, 0.60, 0.0, 0.0, 0.0)
-_BILABIAL = (0.15, 0.0, 0.50, 0.10, 1.0, 0.0, 0.0, 0.0)
-_LABIODENTAL = (0.15, 0.10, 0.50, 0.0, 0.0, 1.0, 0.60, 0.0)
-_ALVEOLAR = (0.30, 0.30, 0.55, 0.05, 0.0, 0.0, 0.50, 0.30)
-_VELAR = (0.35, 0.30, 0.50, 0.05, 0.0, 0.0, 0.40, 0.0)
-_SIBILANT = (0.10, 0.10, 0.70, 0.05, 0.0, 0.0, 0.90, 0.10)
-_OPEN_ROUNDING = (0.80, 0.75, 0.40, 0.45, 0.0, 0.0, 0.20, 0.10)
-
-#: Prototype mouth shape of each Mandarin viseme class (table in the module docstring).
-ZH_VISEME_PROTOTYPES: dict[int, tuple[float, ...]] = {
-    0: _NEUTRAL,
-    1: _BILABIAL,
-    2: _LABIODENTAL,
-    3: _ALVEOLAR,
-    4: _VELAR,
-    5: (0.15, 0.15, 0.75, 0.10, 0.0, 0.0, 0.80, 0.10),
-    6: (0.20, 0.20, 0.40, 0.50, 0.0, 0.0, 0.50, 0.10),
-    7: _SIBILANT,
-    8: (1.0, 1.0, 0.60, 0.0, 0.0, 0.0, 0.30, 0.20),
-    9: (0.80, 0.75, 0.70, 0.0, 0.0, 0.0, 0.40, 0.20),
-    10: _OPEN_ROUNDING,
-    11: (0.45, 0.40, 0.60, 0.05, 0.0, 0.0, 0.40, 0.10),
-    12: (0.35, 0.30, 0.70, 0.0, 0.0, 0.0, 0.50, 0.10),
-    13: (0.40, 0.35, 0.45, 0.30, 0.0, 0.0, 0.40, 0.20),
-    14: (0.10, 0.15, 0.90, 0.0, 0.0, 0.0, 0.70, 0.0),
-    15: (0.50, 0.45, 0.25, 0.80, 0.0, 0.0, 0.10, 0.0),
-    16: (0.40, 0.35, 0.25, 0.75, 0.0, 0.0, 0.10, 0.0),
-    17: (0.15, 0.10, 0.10, 1.0, 0.0, 0.0, 0.0, 0.0),
-    18: (0.10, 0.10, 0.15, 0.90, 0.0, 0.0, 0.10, 0.0),
-    19: (0.20, 0.20, 0.50, 0.30, 0.0, 0.0, 0.50, 0.10),
-}
-
-#: Prototype mouth shape of each English (Jeffers & Barley) viseme class.
-EN_VISEME_PROTOTYPES: dict[int, tuple[float, ...]] = {
-    0: _NEUTRAL,
-    1: _LABIODENTAL,
-    2: (0.25, 0.20, 0.20, 0.85, 0.0, 0.0, 0.10, 0.0),
-    3: _BILABIAL,
-    4: (0.75, 0.70, 0.40, 0.45, 0.0, 0.0, 0.20, 0.10),
-    5: (0.20, 0.20, 0.55, 0.0, 0.0, 0.0, 0.80, 1.0),
-    6: (0.20, 0.25, 0.35, 0.60, 0.0, 0.0, 0.60, 0.0),
-    7: (0.60, 0.55, 0.30, 0.70, 0.0, 0.0, 0.10, 0.0),
-    8: _SIBILANT,
-    9: (0.55, 0.50, 0.70, 0.0, 0.0, 0.0, 0.50, 0.10),
-    10: _ALVEOLAR,
-    11: _VELAR,
-}
-
-VISEME_PROTOTYPES = {"zh": ZH_VISEME_PROTOTYPES, "en": EN_VISEME_PROTOTYPES}
 
 _FORMAT_TREE = "unitsel.confusion_tree"
 _FORMAT_TREES = "unitsel.confusion_trees"
-_FORMAT_HARDNESS = "unitsel.hardness"
-_FORMAT_VERSION = 1
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
     array.setflags(write=False)
     return array
-
-
-def _check_format(data: Mapping, expected: str) -> None:
-    fmt = data.get("format", expected)
-    if fmt != expected:
-        raise ValueError(f"expected a {expected!r} document, got format {fmt!r}")
-    version = data.get("version", _FORMAT_VERSION)
-    if version != _FORMAT_VERSION:
-        raise ValueError(
-            f"{expected} version {version!r} is not supported (this unitsel reads version "
-            f"{_FORMAT_VERSION}); rebuild the corpus statistics with this version"
-        )
 
 
 # --- one tree --------------------------------------------------------------------------------
@@ -263,11 +108,11 @@ class ConfusionTree:
         _check_finite_rows(self.name, self.labels, feats)
         z = np.asarray(linkage, dtype=np.float64) if n > 1 else np.zeros((0, 4))
         if n > 1:
-            if z.shape != (n - 1, 4) or not hierarchy.is_valid_linkage(z):
+            if z.shape != (n - 1, 4) or not is_valid_linkage(z):
                 raise ValueError(
                     f"confusion tree {self.name!r}: not a valid linkage matrix over {n} leaves"
                 )
-            if not hierarchy.is_monotonic(z):
+            if not np.all(z[1:, 2] >= z[:-1, 2]):
                 raise ValueError(
                     f"confusion tree {self.name!r}: linkage heights are not monotonic, so the "
                     "merge heights are not a distance; rebuild it with from_features"
@@ -280,8 +125,7 @@ class ConfusionTree:
         self.root_height = float(z[:, 2].max()) if n > 1 else 0.0
         matrix = np.zeros((n, n))
         if n > 1 and self.root_height > 0:
-            matrix = hierarchy.cophenet(z)
-            matrix = np.clip(_squareform(matrix, n) / self.root_height, 0.0, 1.0)
+            matrix = np.clip(cophenetic_matrix(z) / self.root_height, 0.0, 1.0)
         self.matrix = _read_only(matrix)
         # One extra column of 1s: row lookups with index -1 (label not in the tree) give D = 1.
         self._padded = np.ones((n, n + 1))
@@ -324,6 +168,9 @@ class ConfusionTree:
             rows.append(vector)
         feats = np.array(rows) if rows else np.zeros((0, 0))
         _check_finite_rows(name, labels, feats)
+        from scipy.cluster import hierarchy  # lazy: only clustering and drawing import it
+        from scipy.spatial.distance import pdist
+
         z = (
             # condensed distances: an (n, n) observation array must not be read as a distance matrix
             hierarchy.linkage(pdist(feats, metric="euclidean"), method="average")
@@ -373,7 +220,7 @@ class ConfusionTree:
         """A JSON-ready dict: name, labels, linkage matrix and features."""
         return {
             "format": _FORMAT_TREE,
-            "version": _FORMAT_VERSION,
+            "version": FORMAT_VERSION,
             "name": self.name,
             "labels": list(self.labels),
             "linkage": self.linkage.tolist(),
@@ -383,7 +230,7 @@ class ConfusionTree:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> ConfusionTree:
         """Inverse of :meth:`to_dict` (uses the stored linkage, does not re-cluster)."""
-        _check_format(data, _FORMAT_TREE)
+        check_format(data, _FORMAT_TREE)
         try:
             name, labels, z, feats = data["name"], data["labels"], data["linkage"], data["features"]
         except KeyError as missing:
@@ -414,6 +261,8 @@ class ConfusionTree:
     def _draw(self, ax) -> None:
         n = len(self)
         if n > 1:
+            from scipy.cluster import hierarchy
+
             z = np.array(self.linkage)
             if self.root_height > 0:
                 z[:, 2] /= self.root_height
@@ -429,11 +278,61 @@ class ConfusionTree:
         ax.set_title(self.name)
 
 
-def _squareform(condensed: np.ndarray, n: int) -> np.ndarray:
+def is_valid_linkage(linkage: np.ndarray) -> bool:
+    """Whether a float64 linkage matrix is well formed, by the rules of
+    ``scipy.cluster.hierarchy.is_valid_linkage`` (without importing SciPy's clustering).
+
+    Parameters
+    ----------
+    linkage : ndarray, shape (n - 1, 4), float64
+        Merges of ``n`` leaves: the two clusters merged, their merge height and the size of the
+        new cluster.
+
+    Returns
+    -------
+    bool
+        False for negative cluster indices, heights or counts, a cluster larger than ``n``, a
+        cluster used before it is formed or used twice; True for a single merge.
+    """
+    rows = linkage.shape[0]
+    if rows < 2:
+        return True
+    merged = linkage[:, :2]
+    return not (
+        np.any(merged < 0)
+        or np.any(linkage[:, 2] < 0)
+        or np.any(linkage[:, 3] < 0)
+        or np.any(linkage[:, 3] > rows + 1)
+        or np.any(merged.max(axis=1) >= np.arange(rows + 1, 2 * rows + 1, dtype=np.float64))
+        or np.unique(merged, equal_nan=False).size < 2 * rows
+    )
+
+
+def cophenetic_matrix(linkage: np.ndarray) -> np.ndarray:
+    """The cophenetic distances of a valid linkage (``scipy.cluster.hierarchy.cophenet``) as a
+    square matrix: for two leaves, the height of the merge that first joins them.
+
+    Parameters
+    ----------
+    linkage : ndarray, shape (n - 1, 4)
+        A valid linkage matrix (:func:`is_valid_linkage`) over ``n >= 2`` leaves.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        Merge heights, copied from the linkage (0 on the diagonal).
+    """
+    n = linkage.shape[0] + 1
     matrix = np.zeros((n, n))
-    rows, cols = np.triu_indices(n, k=1)
-    matrix[rows, cols] = condensed
-    matrix[cols, rows] = condensed
+    if n == 2:
+        matrix[0, 1] = matrix[1, 0] = linkage[0, 2]
+        return matrix
+    members = [np.array([leaf]) for leaf in range(n)]
+    for a, b, height, _ in linkage:
+        left, right = members[int(a)], members[int(b)]
+        matrix[np.ix_(left, right)] = height
+        matrix[np.ix_(right, left)] = height
+        members.append(np.concatenate([left, right]))
     return matrix
 
 
@@ -526,7 +425,7 @@ class ConfusionTrees:
     def to_dict(self) -> dict[str, Any]:
         return {
             "format": _FORMAT_TREES,
-            "version": _FORMAT_VERSION,
+            "version": FORMAT_VERSION,
             "language": self.language,
             "source": self.source,
             "trees": {name: tree.to_dict() for name, tree in self.trees.items()},
@@ -535,7 +434,7 @@ class ConfusionTrees:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> ConfusionTrees:
-        _check_format(data, _FORMAT_TREES)
+        check_format(data, _FORMAT_TREES)
         try:
             trees = {name: ConfusionTree.from_dict(t) for name, t in data["trees"].items()}
             return cls(data["language"], trees, data.get("source", "default"),
@@ -569,31 +468,6 @@ class ConfusionTrees:
 # --- default trees ----------------------------------------------------------------------------
 
 
-def _resample(prototypes: np.ndarray, positions: int = SEQUENCE_POSITIONS) -> np.ndarray:
-    """Linear interpolation of a (L, m) class sequence to (positions, m)."""
-    if len(prototypes) == 1:
-        return np.repeat(prototypes, positions, axis=0)
-    src = np.linspace(0.0, 1.0, len(prototypes))
-    dst = np.linspace(0.0, 1.0, positions)
-    return np.stack([np.interp(dst, src, column) for column in prototypes.T], axis=1)
-
-
-def default_features(language: str) -> dict[str, np.ndarray]:
-    """Each unit's default shape feature: its class sequence resampled to start/middle/end.
-
-    Returns
-    -------
-    dict of str to ndarray, shape (SEQUENCE_POSITIONS * len(MOUTH_FEATURES),)
-    """
-    inventory = get_language(language)
-    prototypes = VISEME_PROTOTYPES[inventory.code]
-    features = {}
-    for label, info in inventory.units.items():
-        sequence = np.array([prototypes[c] for c in info.sequence], dtype=np.float64)
-        features[label] = _resample(sequence).ravel()
-    return features
-
-
 def default_trees(language: str) -> ConfusionTrees:
     """Confusion trees from the static viseme classes (module docstring, DESIGN.md §3–4)."""
     inventory = get_language(language)
@@ -605,173 +479,7 @@ def default_trees(language: str) -> ConfusionTrees:
     return ConfusionTrees(inventory.code, trees, source="default")
 
 
-# --- corpus samples ---------------------------------------------------------------------------
-
-
-def _sample_arrays(samples: Mapping[str, ArrayLike]) -> dict[str, np.ndarray]:
-    """Validate samples[label] as (n_k, d) finite arrays of one common d."""
-    arrays: dict[str, np.ndarray] = {}
-    width = None
-    for label, value in samples.items():
-        array = np.asarray(value, dtype=np.float64)
-        if array.size == 0:
-            arrays[label] = array.reshape(0, width or 0)
-            continue
-        if array.ndim != 2:
-            raise ValueError(
-                f"samples of {label!r} must be an (instances, features) array, "
-                f"got shape {array.shape}"
-            )
-        if width is None:
-            width = array.shape[1]
-        elif array.shape[1] != width:
-            raise ValueError(
-                f"samples of {label!r} have {array.shape[1]} features, the others {width}"
-            )
-        finite = np.isfinite(array).all(axis=1)
-        if not finite.all():
-            raise ValueError(
-                f"samples of {label!r}: instance {int(np.flatnonzero(~finite)[0])} has NaN or "
-                "infinite features; drop frames without a reliable face before estimating"
-            )
-        arrays[label] = array
-    if width is not None:
-        arrays = {k: v.reshape(len(v), width) for k, v in arrays.items()}
-    return arrays
-
-
-def default_hardness(language: str) -> dict[str, float]:
-    """The inventory's default hardness H(u) of every unit (``UnitInfo.hardness``)."""
-    return {label: info.hardness for label, info in get_language(language).units.items()}
-
-
-@dataclass
-class Hardness:
-    """Unit hardness with its provenance (DESIGN.md §4: store both, say which is used).
-
-    Attributes
-    ----------
-    values : dict of str to float
-        The hardness to use: the estimate for labels in ``estimated``, else the default.
-    estimated : set of str
-        Labels whose value was estimated from samples.
-    source : str
-        ``"default"``, or what the estimates were measured on (``"corpus"``).
-    defaults : dict of str to float
-        The defaults the estimates replace.
-    counts : dict of str to int
-        Instances per label seen by the estimator.
-    """
-
-    values: dict[str, float]
-    estimated: set[str] = field(default_factory=set)
-    source: str = "default"
-    defaults: dict[str, float] = field(default_factory=dict)
-    counts: dict[str, int] = field(default_factory=dict)
-
-    @classmethod
-    def default(cls, language: str) -> Hardness:
-        """The inventory defaults, nothing estimated."""
-        values = default_hardness(language)
-        return cls(dict(values), set(), "default", dict(values), {})
-
-    def __getitem__(self, label: str) -> float:
-        return self.values[label]
-
-    def __contains__(self, label: object) -> bool:
-        return label in self.values
-
-    def get(self, label: str, default: float | None = None) -> float | None:
-        return self.values.get(label, default)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "format": _FORMAT_HARDNESS,
-            "version": _FORMAT_VERSION,
-            "source": self.source,
-            "values": dict(self.values),
-            "estimated": sorted(self.estimated),
-            "defaults": dict(self.defaults),
-            "counts": dict(self.counts),
-        }
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> Hardness:
-        _check_format(data, _FORMAT_HARDNESS)
-        try:
-            values = {str(k): float(v) for k, v in data["values"].items()}
-        except KeyError:
-            raise ValueError("hardness document lacks the 'values' field") from None
-        estimated = set(data.get("estimated", ()))
-        if not estimated <= set(values):
-            raise ValueError(
-                f"hardness document: estimated labels {sorted(estimated - set(values))} "
-                "have no value"
-            )
-        return cls(
-            values,
-            estimated,
-            str(data.get("source", "default")),
-            {str(k): float(v) for k, v in data.get("defaults", {}).items()},
-            {str(k): int(v) for k, v in data.get("counts", {}).items()},
-        )
-
-    def to_json(self, indent: int | None = None) -> str:
-        return json.dumps(self.to_dict(), indent=indent, ensure_ascii=False)
-
-    @classmethod
-    def from_json(cls, text: str) -> Hardness:
-        return cls.from_dict(json.loads(text))
-
-
-def estimate_hardness(
-    samples: Mapping[str, ArrayLike],
-    defaults: Mapping[str, float] | None = None,
-    min_count: int = 3,
-    source: str = "corpus",
-) -> Hardness:
-    """Estimate H(u) from the mouth-shape features of each unit's instances (DESIGN.md §4).
-
-    H(u) = clip(1 − mean_k |f_k − mean(f_u)|² / mean over all instances |f − mean(f)|², 0, 1)
-
-    Parameters
-    ----------
-    samples : mapping of str to array_like, shape (n_k, d)
-        Feature vectors of the instances of each unit; all instances (also of labels below
-        ``min_count``) make up the pooled spread.
-    defaults : mapping of str to float, optional
-        Hardness kept by labels with fewer than ``min_count`` instances (e.g.
-        :func:`default_hardness`). A label with neither is left out of ``values``.
-    min_count : int
-        Instances a label needs to be estimated.
-    source : str
-        Recorded in the result.
-
-    Returns
-    -------
-    Hardness
-        When the pooled spread is 0 (every instance identical) nothing can be told apart and
-        every label keeps its default (``estimated`` is empty).
-    """
-    if min_count < 1:
-        raise ValueError(f"min_count must be at least 1, got {min_count}")
-    arrays = _sample_arrays(samples)
-    defaults = {str(k): float(v) for k, v in (defaults or {}).items()}
-    counts = {label: len(a) for label, a in arrays.items()}
-    values = dict(defaults)
-    estimated: set[str] = set()
-    pooled = [a for a in arrays.values() if len(a)]
-    if pooled:
-        everything = np.concatenate(pooled)
-        total_spread = float(np.mean(np.sum((everything - everything.mean(axis=0)) ** 2, axis=1)))
-        if total_spread > 0:
-            for label, a in arrays.items():
-                if len(a) < min_count:
-                    continue
-                unit_spread = float(np.mean(np.sum((a - a.mean(axis=0)) ** 2, axis=1)))
-                values[label] = float(np.clip(1.0 - unit_spread / total_spread, 0.0, 1.0))
-                estimated.add(label)
-    return Hardness(values, estimated, source if estimated else "default", defaults, counts)
+# --- corpus trees ---------------------------------------------------------------------------
 
 
 def trees_from_samples(
@@ -797,7 +505,7 @@ def trees_from_samples(
         raise ValueError(
             f"samples for {', '.join(map(repr, unknown))}, which are not {inventory.name} units"
         )
-    arrays = _sample_arrays(samples)
+    arrays = sample_arrays(samples)
     means = {label: a.mean(axis=0) for label, a in arrays.items() if len(a) >= min_count}
     shapes = {label: f.tobytes() for label, f in default_features(inventory.code).items()}
 
@@ -820,3 +528,30 @@ def trees_from_samples(
                 imputed[label] = donors
         trees[name] = ConfusionTree.from_features(name, features)
     return ConfusionTrees(inventory.code, trees, source="corpus", imputed=imputed)
+
+
+def corpus_trees(corpus) -> ConfusionTrees:
+    """The confusion trees a corpus stores (its ``trees`` statistics, clustered from its own
+    measurements when it was built; DESIGN.md §4).
+
+    Parameters
+    ----------
+    corpus : unitsel.corpus.Corpus
+
+    Raises
+    ------
+    UnitselError
+        When the corpus has no trees statistics (:meth:`unitsel.corpus.Corpus.stat`).
+    """
+    return ConfusionTrees.from_dict(corpus.stat("trees"))
+
+
+__all__ = [
+    "ConfusionTree",
+    "ConfusionTrees",
+    "cophenetic_matrix",
+    "corpus_trees",
+    "default_trees",
+    "is_valid_linkage",
+    "trees_from_samples",
+]

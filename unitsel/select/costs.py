@@ -162,6 +162,13 @@ class ShapeRanges:
         return cls(float(heights.min()), float(heights.max()),
                    float(widths.min()), float(widths.max()))
 
+    @classmethod
+    def from_corpus(cls, corpus) -> ShapeRanges:
+        """The SD normalisers of a corpus: the inner-lip height and lip width ranges it stores
+        (``corpus.shape_ranges``, a :class:`unitsel.corpus.CorpusShapeRanges`)."""
+        stored = corpus.shape_ranges
+        return cls(stored.h_min, stored.h_max, stored.w_min, stored.w_max)
+
     @property
     def inverse_height_span(self) -> float:
         """``1 / (max H - min H)``, or 0 for a zero span."""

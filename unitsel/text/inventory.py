@@ -17,7 +17,7 @@ Two languages:
 
 Default hardness H(u) ∈ [0, 1] encodes DESIGN.md §4: bilabials must close the lips (hardest),
 labiodentals put lip on teeth, rounded vowels round, tongue-only consonants (g k h, d t n l) are
-soft. A corpus re-estimates them (``unitsel.select.confusion.estimate_hardness``).
+soft. A corpus re-estimates them (``unitsel.select.hardness.estimate_hardness``).
 """
 
 from __future__ import annotations
