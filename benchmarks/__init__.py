@@ -8,6 +8,8 @@ Run from the repository root::
     python -m benchmarks --tiny -o DIR    # a minute or so: what the test suite runs
 
 Modules: :mod:`benchmarks.metrics` (the metric functions), :mod:`benchmarks.quality` (the
-held-out protocol and the baselines), :mod:`benchmarks.speed` (the speed suite, built on the
-stand-alone ``bench_*.py`` scripts), :mod:`benchmarks.report` (tables, figures, JSON).
+held-out protocol and the α sweep), :mod:`benchmarks.baselines` (the methods compared),
+:mod:`benchmarks.measuring` (tracking and comparing recordings and renderings),
+:mod:`benchmarks.speed` (the speed suite, built on the stand-alone ``bench_*.py`` scripts),
+:mod:`benchmarks.report` (tables, figures, JSON).
 """

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.quality import METHODS, RENDERED_METHODS
+from benchmarks.baselines import METHODS, RENDERED_METHODS
 
 GRID_ATTRIBUTION = (
     "GRID audio-visual corpus, speaker 1 (CC BY 4.0): M. Cooke, J. Barker, S. Cunningham and "

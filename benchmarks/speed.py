@@ -140,7 +140,7 @@ def search_speed(size: SpeedSize, corpus_path: Path | None, alignments: Sequence
     if corpus_path is not None and alignments:
         from unitsel.alignment import read_alignment
         from unitsel.corpus import Corpus
-        from unitsel.select.selection import build_lattice
+        from unitsel.select.lattice import build_lattice
 
         with Corpus.open(corpus_path) as corpus:
             build, fast, slow, candidates = [], [], [], []

@@ -21,7 +21,7 @@ if not GRID.is_dir():
     pytest.skip(f"GRID test data not found at {GRID} (see ../shared/data/README.md)",
                 allow_module_level=True)
 
-from benchmarks import quality  # noqa: E402
+from benchmarks import baselines, quality  # noqa: E402
 
 CORPUS_CLIPS = ["bbaf3s", "lgbm4p", "pbwp6n", "srab1s", "bwim5s", "lrik3s"]
 HELD_OUT = "bgit5s"  # "bin green in t five soon": not in the corpus
@@ -43,7 +43,7 @@ def corpus(tmp_path_factory):
 @pytest.fixture(scope="module")
 def lattice(corpus):
     from unitsel.alignment import read_alignment
-    from unitsel.select.selection import build_lattice
+    from unitsel.select.lattice import build_lattice
 
     return build_lattice(corpus, read_alignment(GRID / "align" / f"{HELD_OUT}.align", "en"))
 
@@ -58,39 +58,25 @@ def test_grid_split_holds_out_every_tenth_sentence():
     assert held == names[::10] and len(train) + len(held) == len(names)
 
 
-@pytest.mark.parametrize("alpha", [0.0, 0.5, 1.0])
-def test_a_selection_of_given_clips_costs_what_the_search_reports(lattice, alpha):
-    searched = lattice.select(alpha=alpha)
-    rebuilt = quality.selection_of_clips(lattice, searched.clips, alpha=alpha)
-    assert rebuilt.total_cost == pytest.approx(searched.total_cost, abs=1e-9)
-    assert [(r.start, r.stop, r.first_clip) for r in rebuilt.runs] == \
-        [(r.start, r.stop, r.first_clip) for r in searched.runs]
-    for mine, theirs in zip(rebuilt.units, searched.units, strict=True):
-        assert mine.clip == theirs.clip and mine.natural_join == theirs.natural_join
-        for name in ("visual_distance", "shape_distance", "duration_ratio", "context_cost",
-                     "join_cost", "backoff_cost"):
-            assert getattr(mine, name) == pytest.approx(getattr(theirs, name), abs=1e-12), name
-
-
 def test_random_clips_have_the_right_label_and_follow_the_seed(lattice, corpus):
-    first = quality.random_clips(lattice, np.random.default_rng([0, 1]))
-    again = quality.random_clips(lattice, np.random.default_rng([0, 1]))
-    other = quality.random_clips(lattice, np.random.default_rng([0, 2]))
+    first = baselines.random_clips(lattice, np.random.default_rng([0, 1]))
+    again = baselines.random_clips(lattice, np.random.default_rng([0, 1]))
+    other = baselines.random_clips(lattice, np.random.default_rng([0, 2]))
     np.testing.assert_array_equal(first, again)
     assert not np.array_equal(first, other)
     offered = [set(labels) for labels in lattice.backoff_labels]
     for unit, clip, backoff in zip(lattice.utterance.units, first, offered, strict=True):
         assert corpus.units["label"][clip] in ({unit.label} | backoff)
-    selection, best = quality.selection_of_clips(lattice, first), lattice.select()
+    selection, best = lattice.evaluate(first), lattice.select()
     assert selection.n_joins > best.n_joins  # random clips rarely follow each other
     assert selection.total_cost >= best.total_cost  # the search's path is the cheapest
 
 
 def test_static_visemes_use_one_clip_per_class(lattice, corpus):
-    per_class = quality.static_viseme_clips(corpus)
+    per_class = baselines.static_viseme_clips(corpus)
     for viseme, clip in per_class.items():
         assert corpus.units["viseme"][clip] == viseme and corpus.units["usable"][clip]
-    clips = quality.static_clips(lattice, per_class)
+    clips = baselines.static_clips(lattice, per_class)
     by_class: dict[int, set[int]] = {}
     for unit, clip in zip(lattice.utterance.units, clips, strict=True):
         by_class.setdefault(unit.viseme, set()).add(int(clip))
@@ -102,7 +88,7 @@ def test_static_visemes_use_one_clip_per_class(lattice, corpus):
 def test_corpus_dvm_targets_are_the_corpus_medians(corpus):
     from unitsel.parametric.dvm import DynamicVisemeModel
 
-    fitted = quality.corpus_dvm(corpus)
+    fitted = baselines.corpus_dvm(corpus)
     default = DynamicVisemeModel("en")
     ids = corpus.clips_of("IY")
     assert len(ids) >= 3
@@ -155,11 +141,11 @@ def test_tiny_run_reports_every_method_against_the_floor(tiny_run):
     results = json.loads((tiny_run / "results.json").read_text(encoding="utf-8"))
     grid = results["quality"]["grid"]
     methods = grid["methods"]
-    assert set(quality.RENDERED_METHODS) | {"dvm", "dvm_corpus", "floor"} <= set(methods)
+    assert set(baselines.RENDERED_METHODS) | {"dvm", "dvm_corpus", "floor"} <= set(methods)
     assert len(grid["held_out"]) == 2 and not set(grid["held_out"]) & set(
         grid["corpus_recordings"])
     floor = methods["floor"]["rendered"]
-    for method in quality.RENDERED_METHODS:
+    for method in baselines.RENDERED_METHODS:
         rendered = methods[method]["rendered"]
         # the tracker's own noise is far below any synthesis's error
         assert rendered["lmd"]["mean"] > 1.5 * floor["lmd"]["mean"], method
@@ -192,7 +178,7 @@ def test_tiny_run_speed_figures_come_with_their_floors(tiny_run):
 
 def test_tiny_run_markdown_names_methods_and_carries_the_attribution(tiny_run):
     text = (tiny_run / "results.md").read_text(encoding="utf-8")
-    for label in quality.METHODS.values():
+    for label in baselines.METHODS.values():
         if "demo" not in label:
             assert label in text, label
     readme = (tiny_run / "README-results.md").read_text(encoding="utf-8")
