@@ -219,7 +219,7 @@ def test_single_column_and_larger_lattices_match_numpy(monkeypatch):
     lattice = Lattice.from_columns(columns)
     weights = CostWeights(alpha=0.4, gamma=0.3)
     result = viterbi(lattice, UNIT_RANGES, weights)
-    monkeypatch.setattr(viterbi_module, "_NUMPY_BLOCK_ELEMENTS", 1000)  # exercise the blocks
+    monkeypatch.setattr(viterbi_module, "NUMPY_BLOCK_ELEMENTS", 1000)  # exercise the blocks
     reference = viterbi_numpy(lattice, UNIT_RANGES, weights)
     assert reference.choice.tolist() == result.choice.tolist()
     assert reference.total_cost == pytest.approx(result.total_cost, abs=1e-12)

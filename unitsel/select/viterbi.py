@@ -42,8 +42,9 @@ from unitsel.select.costs import (
     unit_cost,
 )
 
-# Largest K_prev × block temporary of the numpy reference (floats): ~32 MB.
-_NUMPY_BLOCK_ELEMENTS = 1 << 22
+#: Largest K_prev × block temporary of the numpy reference :func:`viterbi_numpy` (floats):
+#: ~32 MB. Read at each call.
+NUMPY_BLOCK_ELEMENTS = 1 << 22
 
 _FLOAT_FIELDS = ("visual", "duration", "backoff", "h_first", "w_first", "h_last", "w_last")
 _INT_FIELDS = ("recording", "position")
@@ -326,7 +327,7 @@ def _viterbi_numpy_arrays(offsets, target, h_first, w_first, h_last, w_last, rec
     for n in range(1, n_columns):
         p, c = slice(offsets[n - 1], offsets[n]), slice(offsets[n], offsets[n + 1])
         size = c.stop - c.start
-        block = max(1, _NUMPY_BLOCK_ELEMENTS // (p.stop - p.start))
+        block = max(1, NUMPY_BLOCK_ELEMENTS // (p.stop - p.start))
         best = np.empty(size)
         back = np.empty(size, dtype=np.int64)
         for b0 in range(0, size, block):
@@ -471,6 +472,7 @@ def warm_up() -> float:
 
 
 __all__ = [
+    "NUMPY_BLOCK_ELEMENTS",
     "Lattice",
     "LatticeColumn",
     "SearchResult",
