@@ -21,10 +21,10 @@ _PUBLIC = {
     "Corpus": "unitsel.corpus",
     "ConfusionTree": "unitsel.select.confusion",
     "ConfusionTrees": "unitsel.select.confusion",
-    "Hardness": "unitsel.select.confusion",
+    "Hardness": "unitsel.select.hardness",
     "default_trees": "unitsel.select.confusion",
     "Selection": "unitsel.select.selection",
-    "select_units": "unitsel.select.selection",
+    "select_units": "unitsel.select.lattice",
     "SynthesisResult": "unitsel.synthesizer",
     "Synthesizer": "unitsel.synthesizer",
     "get_language": "unitsel.text",
@@ -38,8 +38,10 @@ _PUBLIC = {
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from unitsel.corpus import Corpus
     from unitsel.errors import AlignmentError, TextError, UnitselError
-    from unitsel.select.confusion import ConfusionTree, ConfusionTrees, Hardness, default_trees
-    from unitsel.select.selection import Selection, select_units
+    from unitsel.select.confusion import ConfusionTree, ConfusionTrees, default_trees
+    from unitsel.select.hardness import Hardness
+    from unitsel.select.lattice import select_units
+    from unitsel.select.selection import Selection
     from unitsel.synthesizer import SynthesisResult, Synthesizer
     from unitsel.text import get_language, text_to_utterance
     from unitsel.text.durations import DurationModel
