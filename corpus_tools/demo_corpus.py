@@ -14,7 +14,7 @@ sentence
 3. writes ``demo_NNN.mp4`` (H.264 through PyAV, with AAC audio when there is speech), its
    ``demo_NNN.TextGrid`` (:func:`unitsel.alignment.textgrid.write_textgrid`) and
    ``demo_NNN.lips.csv``: per frame the exact lip measurements of the landmarks the renderer
-   moved (:func:`unitsel.parametric.demo_speaker.ground_truth_lips`, canonical units) and the DVM
+   moved (:func:`unitsel.parametric.mouth_geometry.ground_truth_lips`, canonical units) and the DVM
    parameters.
 
 Then the recordings go through the normal indexer (:func:`corpus_tools.build.build_corpus`):
@@ -143,8 +143,9 @@ def render_recording(text: str, stem: Path, language: str, seed: int, use_speech
                      speaker=None, model=None) -> DemoRecording:
     """Render one sentence of the demo speaker to ``STEM.mp4``, ``.TextGrid``, ``.lips.csv``."""
     from unitsel.alignment.textgrid import write_textgrid
-    from unitsel.parametric.demo_speaker import DemoSpeaker, ground_truth_lips
+    from unitsel.parametric.demo_speaker import DemoSpeaker
     from unitsel.parametric.dvm import DynamicVisemeModel
+    from unitsel.parametric.mouth_geometry import ground_truth_lips
 
     speaker = speaker or DemoSpeaker()
     model = model or DynamicVisemeModel(language)

@@ -17,13 +17,15 @@ from unitsel import text_to_utterance
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
 from unitsel.face import canonical
-from unitsel.parametric.demo_speaker import FRAME_SIZE, DemoSpeaker, ground_truth_lips
+from unitsel.parametric.demo_speaker import DemoSpeaker
 from unitsel.parametric.dvm import (
     ENGLISH_PHONEME_TARGETS,
     ENGLISH_TARGETS,
     MANDARIN_TARGETS,
     DynamicVisemeModel,
 )
+from unitsel.parametric.mouth_geometry import ground_truth_lips
+from unitsel.parametric.photo import FRAME_SIZE
 
 ALL_TARGETS = [np.array(v.target) for v in (*MANDARIN_TARGETS.values(), *ENGLISH_TARGETS.values(),
                                             *ENGLISH_PHONEME_TARGETS.values())]

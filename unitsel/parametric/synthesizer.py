@@ -21,8 +21,9 @@ from unitsel.export.cues import cues_from_utterance
 from unitsel.export.track import MouthTrack
 from unitsel.face.canonical import MEAN_SHAPE
 from unitsel.media.encode import AudioTrack, EncodeStats, encode_video, write_frames
-from unitsel.parametric.demo_speaker import DemoSpeaker, MouthGeometry
+from unitsel.parametric.demo_speaker import DemoSpeaker
 from unitsel.parametric.dvm import DynamicVisemeModel, ParameterTrack
+from unitsel.parametric.mouth_geometry import MouthGeometry
 from unitsel.render.timewarp import output_frame_count
 from unitsel.synthesizer import _check_audio, target_utterance
 from unitsel.text.utterance import Utterance

@@ -6,16 +6,17 @@ The mesh
     on every side of the patch (corners included) that never move, so the warp is the identity
     at the patch border and everything stays continuous. The triangles are a Delaunay
     triangulation of :data:`unitsel.face.canonical.MEAN_SHAPE`'s vertices, computed once and used
-    for
-    every shape (the same triangle always joins the same landmarks, so the warp between two
+    for every shape (the same triangle always joins the same landmarks, so the warp between two
     shapes is well defined).
 
 The warp
-    Warping a patch from shape ``S`` to shape ``D`` is piecewise affine: each pixel of the output
-    lies in one triangle of ``D`` (found by rasterising ``D``'s triangles into a label image with
-    :func:`cv2.fillConvexPoly`), and that triangle's affine map ``D → S`` gives where to sample
-    the input; the samples are taken in one :func:`cv2.remap` (bilinear). Pixels no triangle
-    covers (the odd one on the hull's edge) map to themselves, as the fixed border does.
+    Warping a patch from shape ``S`` to shape ``D`` is piecewise affine
+    (:mod:`unitsel.render.mesh`): each pixel of the output lies in one triangle of ``D`` (found
+    by rasterising ``D``'s triangles into a label image with :func:`cv2.fillConvexPoly`), and
+    that triangle's affine map ``D → S`` gives where to sample the input; the samples are taken
+    in one :func:`cv2.remap` (bilinear, border pixels repeated). Triangles that collapse to a
+    line are not drawn; pixels no triangle covers (the odd one on the hull's edge) map to
+    themselves, as the fixed border does.
 
 The morph
     A frame that blends runs with weights ``w_R`` (:mod:`unitsel.render.timewarp`) gets the shape
@@ -25,13 +26,14 @@ The morph
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 from scipy.spatial import Delaunay
 
 from unitsel.face.canonical import LOWER_FACE, MEAN_SHAPE, PatchGeometry, apply_transform
+from unitsel.render.mesh import piecewise_affine_maps, piecewise_affine_warp
 
 MESH_LANDMARKS = (*range(2, 15), *range(31, 36), *range(48, 68))
 """Landmarks that are mesh vertices: jaw 2–14, nose bottom 31–35, mouth 48–67."""
@@ -39,7 +41,9 @@ MESH_LANDMARKS = (*range(2, 15), *range(31, 36), *range(48, 68))
 BORDER_POINTS_PER_SIDE = 5
 """Fixed points along each side of the patch, corners included."""
 
-_SUBPIXEL_BITS = 4
+FLAT_TOLERANCE = 1e-9
+"""Triangles whose destination covers no more area than this are not drawn
+(:mod:`unitsel.render.mesh`, ``degenerate="skip"``)."""
 
 
 def border_points(geometry: PatchGeometry = LOWER_FACE) -> np.ndarray:
@@ -77,7 +81,6 @@ class MorphMesh:
     geometry: PatchGeometry
     triangles: np.ndarray
     border: np.ndarray
-    _grid: tuple[np.ndarray, np.ndarray] = field(repr=False)
 
     @classmethod
     def build(cls, geometry: PatchGeometry = LOWER_FACE) -> MorphMesh:
@@ -91,8 +94,7 @@ class MorphMesh:
                  - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
         flip = cross < 0
         triangles[flip] = triangles[flip][:, [0, 2, 1]]
-        ys, xs = np.mgrid[0:geometry.height, 0:geometry.width].astype(np.float32)
-        return cls(geometry, triangles, border, (xs, ys))
+        return cls(geometry, triangles, border)
 
     @staticmethod
     def _landmark_pixels(geometry: PatchGeometry, canonical: np.ndarray) -> np.ndarray:
@@ -116,38 +118,17 @@ class MorphMesh:
         map_x, map_y : ndarray, shape (H, W), float32
             For every output pixel, where to sample the input.
         """
-        src = self.vertices(source)
-        dst = self.vertices(target)
-        tri = self.triangles
-        d = dst[tri]  # (T, 3, 2)
-        s = src[tri]
-        # affine dst -> src per triangle: [sx, sy] = A @ [dx, dy, 1]
-        d_h = np.concatenate([d, np.ones((len(tri), 3, 1))], axis=2)  # (T, 3, 3) rows = points
-        det = np.linalg.det(d_h)
-        ok = np.abs(det) > 1e-9
-        affine = np.zeros((len(tri) + 1, 2, 3))
-        affine[0] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]  # label 0: uncovered pixel, identity
-        if ok.any():
-            # solve d_h @ X = s for X (3x2): then A = X.T
-            affine[1:][ok] = np.swapaxes(np.linalg.solve(d_h[ok], s[ok]), 1, 2)
-        affine[1:][~ok] = affine[0]
-        labels = np.zeros(self.geometry.shape, dtype=np.uint8 if len(tri) < 255 else np.uint16)
-        fixed = np.round(d * (1 << _SUBPIXEL_BITS)).astype(np.int32)
-        for t in np.flatnonzero(ok):
-            cv2.fillConvexPoly(labels, fixed[t], int(t) + 1, lineType=cv2.LINE_8,
-                               shift=_SUBPIXEL_BITS)
-        xs, ys = self._grid
-        a = affine.astype(np.float32)[labels]  # (H, W, 2, 3)
-        map_x = a[..., 0, 0] * xs + a[..., 0, 1] * ys + a[..., 0, 2]
-        map_y = a[..., 1, 0] * xs + a[..., 1, 1] * ys + a[..., 1, 2]
-        return map_x, map_y
+        return piecewise_affine_maps(self.vertices(source), self.vertices(target),
+                                     self.triangles, self.geometry.shape, degenerate="skip",
+                                     tolerance=FLAT_TOLERANCE)
 
     def warp(self, image: np.ndarray, source: np.ndarray, target: np.ndarray) -> np.ndarray:
         """``image`` (a patch or a mask of this geometry) warped from shape ``source`` to
         ``target`` (bilinear, border pixels repeated)."""
-        map_x, map_y = self.warp_maps(source, target)
-        return cv2.remap(np.ascontiguousarray(image), map_x, map_y, cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_REPLICATE)
+        return piecewise_affine_warp(image, self.vertices(source), self.vertices(target),
+                                     self.triangles, shape=self.geometry.shape,
+                                     degenerate="skip", tolerance=FLAT_TOLERANCE,
+                                     border_mode=cv2.BORDER_REPLICATE)
 
 
 def blend_shapes(shapes: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -195,6 +176,7 @@ def morph_layers(
 
 __all__ = [
     "BORDER_POINTS_PER_SIDE",
+    "FLAT_TOLERANCE",
     "MESH_LANDMARKS",
     "MorphMesh",
     "blend_shapes",
