@@ -14,24 +14,26 @@ Where the target units come from (:meth:`Synthesizer.synthesize`)
       speaks the text (:func:`unitsel.speech.espeak.speak`) and its timings and audio are used.
       Text with an audio file needs an alignment of that audio (``corpus-tools align``).
 
+    The inputs are read and checked by :func:`unitsel.synthesis.inputs.read_inputs`, as for the
+    parametric synthesiser.
+
 Audio and alignment lengths
     The video lasts ``round(end * fps)`` frames, ``end`` being the last unit's end. Audio within
-    :data:`AUDIO_TOLERANCE` seconds (or :data:`AUDIO_TOLERANCE_SHARE` of the length, whichever
-    is larger) of that is cut or padded to it silently — rounding and trailing silence. A larger
-    difference means the audio and the alignment probably do not belong together: an error that
-    says by how much, unless ``fit_audio=True`` asks for the padding or cutting anyway.
+    :data:`unitsel.synthesis.inputs.AUDIO_TOLERANCE` seconds (or
+    :data:`unitsel.synthesis.inputs.AUDIO_TOLERANCE_SHARE` of the length, whichever is larger)
+    of that is cut or padded to it silently — rounding and trailing silence. A larger difference
+    means the audio and the alignment probably do not belong together: an error that says by
+    how much, unless ``fit_audio=True`` asks for the padding or cutting anyway.
 
 Rendering (per output frame, on the fly)
-    :func:`unitsel.render.timewarp.time_warp` says which corpus frames, and with what weights, make
-    the
-    frame; one frame is used as it is, several (a join) are morphed to their weighted in-between
-    shape and cross-dissolved (:func:`unitsel.render.morph.morph_layers`); the patch is composited
-    onto
-    the background frame (:mod:`unitsel.render.background`, :mod:`unitsel.render.composite`) and
-    streamed to
-    the encoder (:mod:`unitsel.media.encode`). Nothing but the per-frame plan (a few numbers a
-    frame)
-    is held in memory.
+    :class:`unitsel.render.frames.FrameRenderer`: :func:`unitsel.render.timewarp.time_warp` says
+    which corpus frames, and with what weights, make the frame; one frame is used as it is,
+    several (a join) are morphed to their weighted in-between shape and cross-dissolved
+    (:func:`unitsel.render.morph.morph_layers`); the patch is composited onto the background
+    frame (:mod:`unitsel.render.background`, :mod:`unitsel.render.composite`) and streamed to
+    the encoder (:mod:`unitsel.media.encode`) by :meth:`SynthesisResult.save`
+    (:class:`unitsel.synthesis.result.VideoResult`, rendering on a second thread). Nothing but
+    the per-frame plan (a few numbers a frame) is held in memory.
 
 Mouth track (``result.cues``)
     A :class:`unitsel.export.track.MouthTrack`: one cue per target unit
@@ -39,13 +41,13 @@ Mouth track (``result.cues``)
     output frame the mouth landmarks 48–67 and the lip measures of the shape the frame shows
     (canonical units) — what the cue exporters (``unitsel.export``) write.
 """
-
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -53,7 +55,7 @@ from unitsel.errors import UnitselError
 from unitsel.export.cues import cues_from_utterance
 from unitsel.export.track import MouthTrack
 from unitsel.face.canonical import LOWER_FACE, PatchGeometry, lip_measurements
-from unitsel.media.encode import AudioTrack, EncodeStats, encode_video, render_ahead, write_frames
+from unitsel.media.encode import AudioTrack
 from unitsel.render.background import (
     BACKGROUND_SECONDS,
     BackgroundStretch,
@@ -63,96 +65,43 @@ from unitsel.render.background import (
     file_background,
 )
 from unitsel.render.composite import BLENDS, CompositeLayers, Compositor
-from unitsel.render.morph import MorphMesh, blend_shapes, morph_layers
+from unitsel.render.frames import FrameRenderer
+from unitsel.render.morph import MorphMesh, blend_shapes
 from unitsel.render.timewarp import ClipTimes, TimeWarp, output_frame_count, time_warp
 from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, CostWeights
 from unitsel.select.selection import Selection, corpus_fps, select_units
+from unitsel.synthesis.inputs import read_inputs
+from unitsel.synthesis.result import VideoResult
 from unitsel.text.utterance import Utterance
-
-AUDIO_TOLERANCE = 0.25
-"""Audio may differ from the alignment's length by this many seconds ..."""
-AUDIO_TOLERANCE_SHARE = 0.05
-"""... or by this share of it, whichever is larger, before it is an error."""
-
 
 # --- the result ----------------------------------------------------------------------------------
 
 
-class FrameRenderer:
-    """Renders output frame ``k`` of one synthesis (module docstring)."""
-
-    def __init__(self, corpus, warp: TimeWarp, background: BackgroundTrack, mesh: MorphMesh,
-                 compositor: Compositor):
-        self.corpus = corpus
-        self.warp = warp
-        self.background = background
-        self.mesh = mesh
-        self.compositor = compositor
-
-    def patch(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """The canonical patch output frame ``k`` shows (morphed at joins) and its landmarks."""
-        rows = self.warp.rows[k]
-        used = rows >= 0
-        rows = rows[used]
-        corpus = self.corpus
-        if len(rows) == 1:
-            return corpus.patches[rows[0]], corpus.landmarks[rows[0]]
-        return morph_layers(self.mesh, corpus.patches[rows], corpus.landmarks[rows],
-                            self.warp.weights[k][used])
-
-    def layers(self, k: int) -> CompositeLayers:
-        """Output frame ``k`` with its blend weights."""
-        patch, shape = self.patch(k)
-        bg = self.background.frame(k)
-        return self.compositor.composite(bg.image, bg.to_canonical, patch, shape, bg.patch,
-                                         bg.landmarks)
-
-    def frame(self, k: int) -> np.ndarray:
-        """Output frame ``k`` (RGB, uint8)."""
-        return self.layers(k).image
-
-
 @dataclass
-class SynthesisResult:
-    """One synthesised utterance, rendered on demand.
+class SynthesisResult(VideoResult):
+    """One utterance synthesised by unit selection, rendered on demand.
+
+    The contract of :class:`unitsel.synthesis.result.VideoResult` (``utterance``, ``cues``,
+    ``fps``, ``n_frames``, ``audio``, ``notes``, ``timings``, :meth:`frames`, :meth:`save`,
+    :meth:`summary`), and:
 
     Attributes
     ----------
-    utterance : Utterance
-        The timed target units.
     selection : Selection
         The chosen clips (``selection.explain()`` prints them).
-    cues : MouthTrack
-        Cues and the per-frame mouth shape, for the cue exporters.
-    fps : float
-    n_frames : int
-    audio : AudioTrack or None
-        The sound muxed by :meth:`save` (cut or padded to the video).
     background : BackgroundTrack
     warp : TimeWarp
         Which corpus frames make each output frame.
-    notes : list of str
-        Things the user should hear about (audio fitted, background frames without a face).
-    timings : dict
-        Wall-clock seconds: ``synthesize`` (front end, selection, plan), then ``save``.
+    renderer : FrameRenderer
+        Renders output frame ``k``.
     """
 
-    utterance: Utterance
+    renders_ahead: ClassVar[bool] = True
+
     selection: Selection
-    cues: MouthTrack
-    fps: float
-    n_frames: int
-    audio: AudioTrack | None
     background: BackgroundTrack
     warp: TimeWarp
     renderer: FrameRenderer = field(repr=False)
-    notes: list[str] = field(default_factory=list)
-    timings: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def duration(self) -> float:
-        """Length of the video in seconds (``n_frames / fps``)."""
-        return self.n_frames / self.fps
 
     @property
     def join_frames(self) -> np.ndarray:
@@ -174,42 +123,10 @@ class SynthesisResult:
         for k in range(self.n_frames):
             yield self.background.frame(k).image
 
-    def save(self, path: str | Path | None = None, *, frames_dir: str | Path | None = None,
-             progress: Callable[[int], None] | None = None) -> EncodeStats:
-        """Render and write the video: an H.264 mp4 with AAC audio at ``path``, or PNG frames
-        (and ``audio.wav``) into ``frames_dir``. Written atomically (:mod:`unitsel.media.encode`).
-
-        Parameters
-        ----------
-        progress : callable, optional
-            Called with the number of frames written so far, after each frame.
-        """
-        if (path is None) == (frames_dir is None):
-            raise UnitselError("give either an output file (.mp4) or frames_dir, not "
-                               f"{'both' if path is not None else 'neither'}")
-        clock = time.perf_counter()
-        frames = render_ahead(self.frames())  # rendering beside the encoder, on another core
-        try:
-            if frames_dir is not None:
-                stats = write_frames(frames, frames_dir, self.fps, self.audio,
-                                     on_frame=progress)
-            else:
-                stats = encode_video(frames, path, self.fps, self.audio, on_frame=progress)
-        finally:
-            frames.close()
-        self.timings["save"] = time.perf_counter() - clock
-        return stats
-
-    def summary(self) -> str:
-        """One line: units, joins, backoffs, frames, and the real-time factor when saved."""
+    def describe(self) -> str:
+        """Units, joins and backoffs of the selection (the start of :meth:`summary`)."""
         s = self.selection
-        line = (f"{len(s)} units, {s.n_joins} joins, {len(s.backoffs)} backoffs; "
-                f"{self.n_frames} frames ({self.duration:.2f} s at {self.fps:g} fps)")
-        if "save" in self.timings:
-            seconds = self.timings.get("synthesize", 0.0) + self.timings["save"]
-            line += (f"; {seconds:.2f} s to make, "
-                     f"{self.duration / max(seconds, 1e-9):.1f}x real time")
-        return line
+        return f"{len(s)} units, {s.n_joins} joins, {len(s.backoffs)} backoffs"
 
 
 # --- the synthesiser -----------------------------------------------------------------------------
@@ -368,30 +285,14 @@ class Synthesizer:
         """
         clock = time.perf_counter()
         lang = lang or self.corpus.language
-        notes: list[str] = []
-        given = [name for name, value in (("text", text), ("alignment", alignment),
-                                          ("utterance", utterance)) if value is not None]
-        if len(given) > 1:
-            raise UnitselError("give one of text, alignment or utterance, not "
-                               f"{' and '.join(given)}")
-        if not given:
-            raise UnitselError("nothing to say: give a text, an alignment file or an utterance")
-        audio_track = self._audio(audio)
-        if alignment is not None:
-            alignment = self._read_alignment(alignment, lang)
-        utterance, audio_track, what = target_utterance(
-            text=text, alignment=alignment, utterance=utterance, audio=audio_track, lang=lang,
-            no_audio=no_audio, rate=rate, model=self._duration_model(lang))
-        if not len(utterance):
-            raise UnitselError("the utterance has no units: nothing to say")
-
-        n_frames = output_frame_count(utterance.end, self.fps)
-        if audio_track is not None:
-            notes.extend(_check_audio(audio_track, n_frames / self.fps, what, fit_audio))
+        inputs = read_inputs(text=text, alignment=alignment, audio=audio, utterance=utterance,
+                             lang=lang, fps=self.fps, no_audio=no_audio, fit_audio=fit_audio,
+                             rate=rate, duration_model=self._duration_model)
+        utterance, audio_track = inputs.utterance, inputs.audio
         selection = select_units(self.corpus, utterance, alpha=self.alpha, gamma=self.gamma,
                                  backoff_weight=self.backoff_weight, prune_to=self.prune_to)
         result = self.render(utterance, selection, audio_track)
-        result.notes[:0] = notes
+        result.notes[:0] = inputs.notes
         result.timings["synthesize"] = time.perf_counter() - clock
         return result
 
@@ -420,26 +321,6 @@ class Synthesizer:
     def _duration_model(self, lang: str):
         return self.corpus.duration_model if lang == self.corpus.language else None
 
-    @staticmethod
-    def _audio(audio) -> AudioTrack | None:
-        if audio is None or isinstance(audio, AudioTrack):
-            return audio
-        return AudioTrack.from_file(audio)
-
-    @staticmethod
-    def _read_alignment(path: str | Path, lang: str) -> Utterance:
-        from unitsel.alignment import read_alignment
-        from unitsel.errors import AlignmentError
-
-        utterance = read_alignment(path, lang)
-        if not len(utterance):
-            raise AlignmentError("the alignment has no units", path=str(path))
-        try:
-            utterance.validate()
-        except ValueError as error:
-            raise AlignmentError(str(error), path=str(path)) from None
-        return utterance
-
     def _time_warp(self, utterance: Utterance, selection: Selection, n_frames: int) -> TimeWarp:
         return time_warp(
             starts=np.array([u.start for u in utterance.units]),
@@ -462,83 +343,4 @@ class Synthesizer:
                           lips=lip_measurements(shapes))
 
 
-def target_utterance(
-    *,
-    text: str | None,
-    alignment: Utterance | None,
-    utterance: Utterance | None,
-    audio: AudioTrack | None,
-    lang: str,
-    no_audio: bool = False,
-    rate: float = 1.0,
-    model=None,
-) -> tuple[Utterance, AudioTrack | None, str]:
-    """The timed target units of a synthesis and the sound that goes with them.
-
-    Text is spoken by espeak-ng (its timings and audio) unless ``no_audio``, or espeak-ng is
-    not installed, when the duration model times it. Returns ``(utterance, audio, what)`` with
-    ``what`` naming the source of the times for error messages.
-    """
-    if alignment is not None:
-        return alignment, audio, f"the alignment {alignment.source or ''}".rstrip()
-    if text is None:
-        return utterance, audio, "the units"
-    if audio is not None:
-        raise UnitselError(
-            "text with an audio file needs the audio's alignment: make one with "
-            "`corpus-tools align AUDIO TRANSCRIPT -o OUT.TextGrid` and give it as the "
-            "alignment (or leave the audio out to have the text spoken)")
-    if not rate > 0:
-        raise UnitselError(f"rate must be a positive number, got {rate}")
-    spoken = None if no_audio else _speak(text, lang, rate, model)
-    if spoken is not None:
-        return spoken[0], spoken[1], "the spoken text"
-    from unitsel.text import text_to_utterance
-
-    return text_to_utterance(text, lang, rate=rate, model=model), None, "the units"
-
-
-def _check_audio(audio: AudioTrack, duration: float, what: str, fit: bool) -> list[str]:
-    """Raise when the audio's length is far from the video's (module docstring)."""
-    difference = audio.duration - duration
-    tolerance = max(AUDIO_TOLERANCE, AUDIO_TOLERANCE_SHARE * duration)
-    if abs(difference) <= tolerance:
-        return []
-    longer = difference > 0
-    how = f"{abs(difference):.2f} s {'longer' if longer else 'shorter'}"
-    if not fit:
-        raise UnitselError(
-            f"the audio {audio.source} lasts {audio.duration:.2f} s but {what} ends at "
-            f"{duration:.2f} s: the audio is {how}; check that they belong together, or "
-            f"{'trim' if longer else 'pad'} it to the video with --fit-audio (fit_audio=True)")
-    return [f"audio {audio.source} is {how} than the video: "
-            f"{'trimmed' if longer else 'padded with silence'} to {duration:.2f} s"]
-
-
-def _speak(text: str, lang: str, rate: float, model) -> tuple[Utterance, AudioTrack] | None:
-    """espeak-ng's timed units and audio for ``text`` (None when :mod:`unitsel.speech.espeak` is not
-    installed)."""
-    try:
-        from unitsel.speech.espeak import speak
-    except ImportError:
-        return None
-    try:
-        speech = speak(text, lang, rate=rate, model=model)
-    except OSError as error:  # the espeak-ng library or its data could not be loaded
-        raise UnitselError(f"espeak-ng could not speak the text ({error}); synthesise without "
-                           "audio (--no-audio, no_audio=True)") from None
-    except ValueError as error:
-        if isinstance(error, UnitselError):
-            raise
-        raise UnitselError(str(error)) from None
-    return speech.utterance, AudioTrack.from_samples(speech.samples, speech.sample_rate)
-
-
-__all__ = [
-    "AUDIO_TOLERANCE",
-    "AUDIO_TOLERANCE_SHARE",
-    "FrameRenderer",
-    "SynthesisResult",
-    "Synthesizer",
-    "target_utterance",
-]
+__all__ = ["SynthesisResult", "Synthesizer"]

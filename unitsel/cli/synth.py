@@ -3,8 +3,9 @@
 Registered on the ``unitsel`` command by :func:`add_synth_command`.
 
 Cue export hook
-    The result's mouth track (``SynthesisResult.cues``, a
-    :class:`unitsel.export.track.MouthTrack`) is what the cue exporters write. When the
+    The result's mouth track (``cues`` of either synthesiser's result, a
+    :class:`unitsel.synthesis.result.VideoResult`: a :class:`unitsel.export.track.MouthTrack`)
+    is what the cue exporters write. When the
     package ``unitsel.export`` provides ``add_cue_arguments(parser)`` (adding ``--cues FILE
     --cues-format NAME``) and ``write_requested_cues(args, track)`` (writing the files asked
     for, returning their paths), ``unitsel synth`` offers those options and writes the cues
@@ -145,7 +146,12 @@ def check_synth_args(args: argparse.Namespace) -> None:
 
 def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> int:
     """Synthesise what ``args`` ask for, save it with a progress bar, write the requested cue
-    files, and print the one-line summary."""
+    files, and print the one-line summary.
+
+    ``synthesizer`` is a :class:`~unitsel.synthesizer.Synthesizer` or a
+    :class:`~unitsel.parametric.synthesizer.ParametricSynthesizer`: both take the same inputs and
+    return a :class:`~unitsel.synthesis.result.VideoResult`, all that is used here.
+    """
     result = synthesizer.synthesize(
         text=args.text, alignment=getattr(args, "alignment", None),
         audio=getattr(args, "audio", None), lang=args.lang, no_audio=args.no_audio,

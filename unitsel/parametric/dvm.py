@@ -19,10 +19,10 @@ separation unit ES0):
     ``push_b_lip``/``push_t_lip``). A frontal camera sees it as a narrow, thick, round mouth.
 
 The three lip parameters are exactly what the corpus builder measures (``outer_height``,
-``inner_height``, ``width`` of :func:`unitsel.face.canonical.lip_measurements`), so a DVM track can
-be
-compared with a recording's lip track frame by frame, and the demo speaker
-(:mod:`unitsel.parametric.demo_speaker`) moves its landmarks so that they measure exactly so.
+``inner_height``, ``width`` of :func:`unitsel.face.canonical.lip_measurements`), so a DVM track
+can be compared with a recording's lip track frame by frame, and the demo speaker
+(:mod:`unitsel.parametric.demo_speaker`, its landmarks from
+:mod:`unitsel.parametric.mouth_geometry`) moves its landmarks so that they measure exactly so.
 
 The model (DESIGN.md §7, the seed's formulas)
     Every non-silent unit contributes one viseme, a compound final (``ia``, ``iao``, ``uang``)

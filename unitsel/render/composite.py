@@ -10,8 +10,7 @@ Pose
 
 Mask
     The feathered lower-face mask of :func:`unitsel.face.canonical.lower_face_mask`, bounded by a
-    jaw
-    line made from both faces (:func:`composite_shape`): along the chin (landmarks 6–10) the
+    jaw line made from both faces (:func:`composite_shape`): along the chin (landmarks 6–10) the
     lower of the patch's and the background's points, so that where the background's jaw is
     lower than the patch's its chin is covered too (a closed mouth pasted on an open one shows
     no second chin); along the cheeks (2–5, 11–14) the point nearer the face's middle, moved
