@@ -22,6 +22,29 @@ from unitsel.face.canonical import apply_transform, compose, invert_transform
 from unitsel.parametric.dvm import INNER, JAW
 from unitsel.parametric.mouth_geometry import MouthGeometry
 
+_SUPERSAMPLE = 4
+CAVITY = np.array([52.0, 18.0, 22.0])
+"""RGB of the mouth cavity (darkened under the upper lip)."""
+TONGUE = np.array([168.0, 82.0, 86.0])
+"""RGB of the tongue."""
+UPPER_TEETH_EDGE = 0.06
+"""Upper incisal edge below the closed-lip seam (canonical units, fixed to the skull)."""
+LOWER_TEETH_EDGE = 0.03
+"""Lower incisal edge below the seam with the jaw closed (moves with the jaw, at
+:data:`LOWER_TEETH_JAW` of the chin's displacement)."""
+LOWER_TEETH_JAW = 0.75
+TEETH_HALF_WIDTH = 0.36
+RIM_DARKENING, RIM_WIDTH = 0.6, 1.0
+"""Darkening at the inner-lip contour inside the opening, fading over this many pixels."""
+SEAM_CLOSED = 0.03
+"""Inner openings below this get a dark seam line along the lips (fading as they part)."""
+LIP_TINT = np.array([178.0, 88.0, 96.0])
+"""Lip colour the photo's pale lips are tinted towards (so that lips read as lips)."""
+LIP_TINT_STRENGTH = 0.6
+CORNER_SHADOW = 0.35
+CORNER_SHADOW_RADIUS = 0.035
+"""Darkening and Gaussian radius (canonical units) of the shadow in each mouth corner."""
+
 
 def smooth_closed_curve(points: np.ndarray, samples: int = 6) -> np.ndarray:
     """A closed centripetal Catmull-Rom curve through ``points`` (N, 2), ``samples`` per span.
@@ -44,30 +67,6 @@ def smooth_closed_curve(points: np.ndarray, samples: int = 6) -> np.ndarray:
     h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
     curve = (h00 * p1[:, None] + h10 * m1[:, None] + h01 * p2[:, None] + h11 * m2[:, None])
     return curve.reshape(-1, 2)
-
-
-_SUPERSAMPLE = 4
-CAVITY = np.array([52.0, 18.0, 22.0])
-TONGUE = np.array([168.0, 82.0, 86.0])
-UPPER_TEETH_EDGE = 0.06
-"""Upper incisal edge below the closed-lip seam (canonical units, fixed to the skull)."""
-LOWER_TEETH_EDGE = 0.03
-"""Lower incisal edge below the seam with the jaw closed (moves with the jaw, at
-:data:`LOWER_TEETH_JAW` of the chin's displacement)."""
-LOWER_TEETH_JAW = 0.75
-TEETH_HALF_WIDTH = 0.36
-RIM_DARKENING, RIM_WIDTH = 0.6, 1.0
-"""Darkening at the inner-lip contour inside the opening, fading over this many pixels."""
-SEAM_CLOSED = 0.03
-"""Inner openings below this get a dark seam line along the lips (fading as they part)."""
-
-
-LIP_TINT = np.array([178.0, 88.0, 96.0])
-"""Lip colour the photo's pale lips are tinted towards (so that lips read as lips)."""
-LIP_TINT_STRENGTH = 0.6
-CORNER_SHADOW = 0.35
-CORNER_SHADOW_RADIUS = 0.035
-"""Darkening and Gaussian radius (canonical units) of the shadow in each mouth corner."""
 
 
 def tint_lips(image: np.ndarray, canonical: np.ndarray, to_image: np.ndarray,
