@@ -1,4 +1,4 @@
-"""One output frame of a unit-selection synthesis, rendered on demand (DESIGN.md §5.2, §5.3).
+"""One output frame of a unit-selection synthesis, rendered on demand (DESIGN.md §5).
 
 :func:`unitsel.render.timewarp.time_warp` says which corpus frames, and with what weights, make
 output frame ``k``; one frame is used as it is, several (a join) are morphed to their weighted

@@ -1,4 +1,4 @@
-"""What every synthesiser returns: an utterance as video, rendered on demand (DESIGN.md §10).
+"""What every synthesiser returns: an utterance as video, rendered on demand (DESIGN.md §5, §10).
 
 :class:`VideoResult` is the one contract of :class:`unitsel.synthesizer.SynthesisResult` (unit
 selection) and :class:`unitsel.parametric.synthesizer.ParametricResult` (the DVM on the demo
