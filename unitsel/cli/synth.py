@@ -128,7 +128,12 @@ def check_synth_args(args: argparse.Namespace) -> None:
 
 def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> int:
     """Synthesise what ``args`` ask for, save it with a progress bar, write the requested cue
-    files, and print the one-line summary."""
+    files, and print the one-line summary.
+
+    ``synthesizer`` is a :class:`~unitsel.synthesizer.Synthesizer` or a
+    :class:`~unitsel.parametric.synthesizer.ParametricSynthesizer`: both take the same inputs and
+    return a :class:`~unitsel.synthesis.result.VideoResult`, all that is used here.
+    """
     result = synthesizer.synthesize(
         text=args.text, alignment=getattr(args, "alignment", None),
         audio=getattr(args, "audio", None), lang=args.lang, no_audio=args.no_audio,
