@@ -29,11 +29,9 @@ the demo corpus replaces them.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import re
 import shutil
-import sys
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -282,60 +280,11 @@ def build_demo_corpus(
     return DemoCorpusResult(output, folder, recordings, result, summary, use_speech, timings)
 
 
-# --- command line ---------------------------------------------------------------------------
-
-
-def add_demo_corpus_command(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``corpus-tools demo-corpus -o CORPUS [--lang zh] [--sentences N]``."""
-    p = subparsers.add_parser(
-        "demo-corpus", help="render and index a corpus of the built-in demo speaker",
-        description="Design a script, render the demo speaker (a public-domain NASA portrait "
-        "moved by the dynamic viseme model) saying it, with espeak-ng audio when available, "
-        "and index the recordings like any others. The recordings, their TextGrids and "
-        "ground-truth lip CSVs are kept in CORPUS.recordings/ next to the corpus.")
-    p.add_argument("-o", "--output", required=True, metavar="CORPUS",
-                   help="corpus directory to write")
-    p.add_argument("--lang", default="zh", choices=("zh", "en"), help="language (default zh)")
-    p.add_argument("--sentences", type=int, default=DEFAULT_SENTENCES, metavar="N",
-                   help=f"sentences to record (default {DEFAULT_SENTENCES})")
-    p.add_argument("--seed", type=int, default=0, help="seed of the script, head motion and "
-                   "blinks (default 0)")
-    p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="measuring processes of the indexer (default 1)")
-    p.add_argument("--no-speech", action="store_true",
-                   help="time the units with the duration model, no audio")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
-    p.set_defaults(run=_run_demo_corpus)
-    return p
-
-
-def _run_demo_corpus(args: argparse.Namespace) -> int:
-    def log(message: str) -> None:
-        if not args.quiet:
-            print(f"corpus-tools demo-corpus: {message}", file=sys.stderr)
-
-    result = build_demo_corpus(args.output, args.lang, args.sentences, args.seed, args.workers,
-                               speech=False if args.no_speech else None,
-                               show_progress=not args.quiet, log=log)
-    build = result.build
-    t = result.timings
-    print(f"wrote {result.output}: {build.recordings} recording(s) of the demo speaker "
-          f"({'espeak-ng audio' if result.speech else 'no audio'}), {build.frames} frames, "
-          f"{build.units} units; recordings in {result.recordings_folder}")
-    print(result.coverage_summary)
-    print(f"took {t['total']:.1f} s (design {t['design']:.1f}, render {t['render']:.1f}, "
-          f"index {t['index']:.1f})")
-    for failure in build.failures:
-        print(f"corpus-tools demo-corpus: error: {failure}", file=sys.stderr)
-    return 1 if build.failures else 0
-
-
 __all__ = [
     "CSV_COLUMNS",
     "DEFAULT_SENTENCES",
     "DemoCorpusResult",
     "DemoRecording",
-    "add_demo_corpus_command",
     "build_demo_corpus",
     "read_ground_truth",
     "recordings_folder",

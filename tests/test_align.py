@@ -13,7 +13,7 @@ from scipy.signal import resample_poly
 
 from corpus_tools import aligner
 from corpus_tools.aligner import dtw
-from corpus_tools.aligner.cli import add_align_command
+from corpus_tools.cli.align import add_align_command
 from unitsel.alignment import read_alignment
 from unitsel.errors import AlignmentError, PronunciationError, TextError, UnitselError
 from unitsel.speech import speak, target_units
@@ -320,10 +320,6 @@ def test_cli_refuses_bad_arguments(synthetic_recording, tmp_path):
 def test_registered_command_prints_one_line_and_exits_2(tmp_path, capsys):
     from corpus_tools import cli
 
-    parser = cli.build_parser()
-    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    if "align" not in commands.choices:
-        pytest.skip("corpus-tools align is not registered in corpus_tools/cli.py yet")
     status = cli.main(["align", str(tmp_path / "nothere.wav"), "hello", "--lang", "en", "-o",
                        str(tmp_path / "x.TextGrid")])
     err = capsys.readouterr().err

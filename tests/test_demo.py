@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from corpus_tools import demo_corpus, design
+from corpus_tools.cli.demo import add_demo_corpus_command
+from corpus_tools.cli.design import add_design_command
 from unitsel import text_to_utterance
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
@@ -204,13 +206,13 @@ def test_pool_file_and_errors(tmp_path):
 
 def test_design_command(tmp_path, capsys):
     out = tmp_path / "script.txt"
-    assert run_command(design.add_design_command, ["design-script", "builtin", "-n", "5", "-o",
+    assert run_command(add_design_command, ["design-script", "builtin", "-n", "5", "-o",
                                                    str(out), "--pool-size", "200",
                                                    "--per-label"]) == 0
     assert len(out.read_text(encoding="utf-8").splitlines()) == 5
     printed = capsys.readouterr().out
     assert "coverage:" in printed and "per label" in printed
-    assert run_command(design.add_design_command, ["design-script", "builtin", "-n", "3",
+    assert run_command(add_design_command, ["design-script", "builtin", "-n", "3",
                                                    "--lang", "en", "--pool-size", "100"]) == 0
     captured = capsys.readouterr()
     assert len(captured.out.splitlines()) == 3 and "coverage:" in captured.err
@@ -280,7 +282,7 @@ def test_demo_recording_without_speech(tmp_path, speaker):
 
 def test_demo_corpus_command(tmp_path, capsys):
     output = tmp_path / "demo"
-    code = run_command(demo_corpus.add_demo_corpus_command,
+    code = run_command(add_demo_corpus_command,
                        ["demo-corpus", "-o", str(output), "--sentences", "1", "--no-speech",
                         "-q"])
     assert code == 0

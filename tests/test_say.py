@@ -7,7 +7,7 @@ import sys
 import av
 import pytest
 
-from corpus_tools.say import ensure_demo_corpus
+from corpus_tools.demo_cache import ensure_demo_corpus
 
 
 def say(tmp_path, *args, cache):

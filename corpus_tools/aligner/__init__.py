@@ -67,7 +67,7 @@ Modules (every public name is also importable from :mod:`corpus_tools.aligner`):
     Stage 2: :func:`adapt_alignments`.
 :mod:`~corpus_tools.aligner.api`
     :func:`align`, :func:`align_many`, :func:`align_audio`, :func:`even_alignment`.
-:mod:`~corpus_tools.aligner.cli`
+:mod:`~corpus_tools.cli.align`
     ``corpus-tools align``.
 """
 

@@ -21,9 +21,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from corpus_tools.aligner.cli import add_align_command
-from corpus_tools.demo_corpus import add_demo_corpus_command
-from corpus_tools.design import add_design_command
+from corpus_tools.cli.align import add_align_command
+from corpus_tools.cli.demo import add_demo_corpus_command
+from corpus_tools.cli.design import add_design_command
 from unitsel import __version__
 from unitsel.errors import UnitselError
 

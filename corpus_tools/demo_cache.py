@@ -1,0 +1,105 @@
+"""The cached demo corpus of ``unitsel say``.
+
+The demo corpus (:mod:`corpus_tools.demo_corpus`: the astronaut photo moved by the WB-DVM,
+recorded and indexed through the normal corpus builder) is built on first use into the user
+cache directory and reused afterwards:
+
+- folder: ``$UNITSEL_CACHE_DIR``, else ``$XDG_CACHE_HOME/unitsel``, else ``~/.cache/unitsel``;
+  the corpus is ``demo-LANG/`` there, its recordings ``demo-LANG.recordings/``, and
+  ``demo-LANG.json`` says which unitsel version built it with which settings;
+- ``$UNITSEL_DEMO_SENTENCES`` sets how many sentences it records (default
+  :data:`corpus_tools.demo_corpus.DEFAULT_SENTENCES`; fewer build faster and cover less);
+- it is rebuilt when unitsel's version changes, when the settings differ, with ``--rebuild``,
+  and when the cached corpus does not open or its arrays do not match its index (a corrupted
+  cache is detected and rebuilt, never used).
+
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+from corpus_tools.demo_corpus import DEFAULT_SENTENCES, build_demo_corpus, speech_available
+from unitsel import __version__
+from unitsel.corpus import Corpus
+from unitsel.errors import UnitselError
+
+
+def cache_dir() -> Path:
+    """Where the demo corpus is cached (module docstring)."""
+    if os.environ.get("UNITSEL_CACHE_DIR"):
+        return Path(os.environ["UNITSEL_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "unitsel"
+
+
+def _settings(language: str) -> dict:
+    sentences = os.environ.get("UNITSEL_DEMO_SENTENCES") or DEFAULT_SENTENCES
+    try:
+        sentences = int(sentences)
+    except ValueError:
+        raise UnitselError(
+            f"UNITSEL_DEMO_SENTENCES must be a whole number, got {sentences!r}") from None
+    return {"unitsel": __version__, "language": language, "sentences": sentences,
+            "seed": 0, "speech": speech_available()}
+
+
+def _usable(corpus_path: Path, stamp: Path, settings: dict) -> str | None:
+    """None when the cached corpus can be used, else why it cannot."""
+    if not corpus_path.exists():
+        return "not built yet"
+    try:
+        recorded = json.loads(stamp.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "its build record is missing or unreadable"
+    if recorded != settings:
+        return f"it was built by unitsel {recorded.get('unitsel', '?')} with other settings"
+    try:
+        with Corpus.open(corpus_path) as corpus:
+            n = len(corpus.frame_table)
+            for array in (corpus.patches, corpus.masks, corpus.landmarks):
+                if len(array) != n:
+                    return "its arrays do not match its index"
+            if not len(corpus.units) or not corpus.units["usable"].any():
+                return "it has no usable clips"
+            for recording in corpus.recordings:
+                if not Path(recording.path).is_file():
+                    return f"its recording {recording.path} is missing"
+    except (UnitselError, OSError, ValueError, KeyError) as error:
+        return f"it is damaged ({error})"
+    return None
+
+
+def ensure_demo_corpus(language: str = "zh", *, rebuild: bool = False,
+                       quiet: bool = False) -> Path:
+    """The cached demo corpus of ``language``, built (or rebuilt) first when needed."""
+    folder = cache_dir()
+    corpus_path = folder / f"demo-{language}"
+    stamp = folder / f"demo-{language}.json"
+    settings = _settings(language)
+    why = "--rebuild" if rebuild else _usable(corpus_path, stamp, settings)
+    if why is None:
+        return corpus_path
+    print(f"unitsel say: building the {language} demo corpus in {corpus_path} ({why}); "
+          "this happens once and takes about a minute", file=sys.stderr)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UnitselError(f"cannot create the cache folder {folder} ({error}); set "
+                           "UNITSEL_CACHE_DIR to a writable folder") from None
+    stamp.unlink(missing_ok=True)
+    if corpus_path.exists() and not (corpus_path / "index.sqlite").exists():
+        raise UnitselError(f"{corpus_path} exists and is not a corpus; move it away")
+    build_demo_corpus(corpus_path, language, sentences=settings["sentences"],
+                      seed=settings["seed"], speech=settings["speech"],
+                      show_progress=not quiet)
+    tmp = stamp.with_name(f".{stamp.name}.part")
+    tmp.write_text(json.dumps(settings), encoding="utf-8")
+    tmp.replace(stamp)
+    return corpus_path
+
+
+__all__ = ["cache_dir", "ensure_demo_corpus"]
