@@ -33,3 +33,12 @@ def small_grid_corpus(tmp_path_factory) -> Path:
     result = build_corpus(jobs, "en", root / "CORPUS", show_progress=False)
     assert result.ok and result.recordings == len(SMALL_CORPUS_CLIPS)
     return root / "CORPUS"
+
+
+def pytest_collection_modifyitems(items) -> None:
+    """Mark every test that draws on the small GRID corpus as ``data`` (the module-level
+    ``pytestmark`` of the integration modules marks the rest): ``pytest -m "not data"`` runs the
+    fast unit tests alone."""
+    for item in items:
+        if "small_grid_corpus" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.data)

@@ -9,6 +9,8 @@ import pytest
 
 from corpus_tools.demo_cache import ensure_demo_corpus
 
+pytestmark = pytest.mark.data  # real recordings or a corpus build: integration tests
+
 
 def say(tmp_path, *args, cache):
     env = {"UNITSEL_CACHE_DIR": str(cache), "UNITSEL_DEMO_SENTENCES": "12",

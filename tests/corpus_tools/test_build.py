@@ -20,7 +20,9 @@ from unitsel.corpus import Corpus, recover_interrupted
 from unitsel.select.confusion import corpus_trees
 from unitsel.select.hardness import corpus_hardness
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+pytestmark = pytest.mark.data  # real recordings or a corpus build: integration tests
+
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
 
 if not GRID.is_dir():

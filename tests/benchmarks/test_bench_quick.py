@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT.parent / "shared" / "data"
 GRID = DATA / "grid_s1"
 
@@ -22,6 +22,8 @@ if not GRID.is_dir():
                 allow_module_level=True)
 
 from benchmarks import baselines, quality  # noqa: E402
+
+pytestmark = pytest.mark.data  # real recordings or a corpus build: integration tests
 
 CORPUS_CLIPS = ["bbaf3s", "lgbm4p", "pbwp6n", "srab1s", "bwim5s", "lrik3s"]
 HELD_OUT = "bgit5s"  # "bin green in t five soon": not in the corpus

@@ -31,7 +31,7 @@ from unitsel.errors import UnitselError
 from unitsel.select.confusion import corpus_trees
 from unitsel.select.hardness import corpus_hardness
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
 PATCH = (6, 8)
 

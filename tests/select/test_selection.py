@@ -25,7 +25,7 @@ from unitsel.select.selection import Selection
 from unitsel.text import get_language
 from unitsel.text.utterance import CONTEXT_OFFSETS, Utterance
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
 
 if not GRID.is_dir():

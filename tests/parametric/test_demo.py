@@ -229,6 +229,7 @@ def demo(tmp_path_factory):
     return result
 
 
+@pytest.mark.data
 def test_demo_corpus_files(demo):
     assert demo.build.recordings == 3 and not demo.build.failures
     assert (demo.recordings_folder / "script.txt").read_text(encoding="utf-8").splitlines() == [
@@ -248,6 +249,7 @@ def test_demo_corpus_files(demo):
         assert truth["inner_height"].min() < 0.02 < 0.15 < truth["inner_height"].max()
 
 
+@pytest.mark.data
 def test_indexer_finds_the_face_and_measures_the_ground_truth(demo):
     with Corpus.open(demo.output) as corpus:
         lips = corpus.lips
@@ -280,6 +282,7 @@ def test_demo_recording_without_speech(tmp_path, speaker):
     assert recording.n_frames == int(np.ceil(expected.end * 25 - 1e-9))
 
 
+@pytest.mark.data
 def test_demo_corpus_command(tmp_path, capsys):
     output = tmp_path / "demo"
     code = run_command(add_demo_corpus_command,

@@ -9,7 +9,9 @@ from corpus_tools.cli import main
 from unitsel.alignment import read_alignment
 from unitsel.corpus import Corpus
 
-GRID = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "grid_s1"
+pytestmark = pytest.mark.data  # real recordings or a corpus build: integration tests
+
+GRID = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "grid_s1"
 NAMES = ["bbaf5a", "lgbs7s", "pwax7a"]
 
 

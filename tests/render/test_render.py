@@ -17,7 +17,7 @@ from unitsel.errors import UnitselError
 from unitsel.face.canonical import LOWER_FACE, apply_transform, warp_patch
 from unitsel.media.video import iter_frames
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
 
 if not GRID.is_dir():

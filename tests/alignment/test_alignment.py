@@ -34,7 +34,7 @@ from unitsel.text.inventory import (
 from unitsel.text.phone_labels import unit_label
 from unitsel.text.utterance import TimedUnit, Utterance, Word
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 CHARSIU = DATA / "charsiu_zh"
 
 

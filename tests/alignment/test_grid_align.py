@@ -14,7 +14,7 @@ from unitsel.text.english import GRID_LETTER_NAMES, pronounce
 from unitsel.text.phone_labels import is_silence
 from unitsel.text.utterance import Utterance, Word
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 ALIGN_DIR = DATA / "grid_s1" / "align"
 FORMAT = GridAlignFormat()
 # GRID file names spell digits as numerals, except zero ("z")

@@ -20,7 +20,7 @@ from unitsel.speech import speak, target_units
 from unitsel.text.english import GRID_LETTER_NAMES
 from unitsel.text.pinyin import spell
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
 CHARSIU = DATA / "charsiu_zh"
 GRID_CLIPS = ("bbaf3s", "lgaf5s", "pgbe3s", "sbaa5s", "bwim5s", "lriy3a")

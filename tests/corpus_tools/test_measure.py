@@ -20,7 +20,9 @@ from unitsel.face import canonical
 from unitsel.face import tracker as face
 from unitsel.media import video
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "grid_s1"
+pytestmark = pytest.mark.data  # real recordings or a corpus build: integration tests
+
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "grid_s1"
 # Clips with clear articulation (words open the mouth at least twice as wide, on average, as
 # the silences do — true of ~77 % of GRID's speaker 1; the rest speak with small openings),
 # with "bin" and "place" for the bilabial closures.

@@ -428,7 +428,7 @@ def test_random_text_gives_a_valid_utterance_or_a_text_error(text):
 
 # --- real data: the charsiu alignments of two AISHELL-3 utterances ----------------------------
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "charsiu_zh"
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "charsiu_zh"
 _CHARSIU_FINALS = {"ui": "uei", "iu": "iou", "un": "uen"}
 
 

@@ -20,7 +20,9 @@ from unitsel.face.canonical import apply_transform, lip_measurements, to_canonic
 from unitsel.face.tracker import iter_gray, track_face
 from unitsel.media.video import iter_frames
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+pytestmark = pytest.mark.data  # real recordings or a corpus build: integration tests
+
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
 
 if not GRID.is_dir():
