@@ -8,8 +8,9 @@ command pays only for the stages it runs (DESIGN.md §11). The stages live in su
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from unitsel.lazy import attach
 
 __version__ = "0.1.0"
 
@@ -48,18 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from unitsel.text.utterance import TimedUnit, Utterance, Word
 
 
-def __getattr__(name: str) -> Any:
-    """Import a public name's module on first use."""
-    module = _PUBLIC.get(name)
-    if module is None:
-        raise AttributeError(f"module 'unitsel' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_PUBLIC])
+__getattr__, __dir__ = attach(__name__, _PUBLIC)
 
 
 __all__ = [

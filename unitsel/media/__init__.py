@@ -18,8 +18,9 @@ OpenCV (PyAV is imported when a file is opened).
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from unitsel.lazy import attach
 
 _HOMES = {
     "log": ("LogMessage", "ffmpeg_log"),
@@ -62,17 +63,7 @@ if TYPE_CHECKING:
     )
 
 
-def __getattr__(name: str):
-    module = _MODULE_OF.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_MODULE_OF})
+__getattr__, __dir__ = attach(__name__, _MODULE_OF)
 
 
 __all__ = [

@@ -15,8 +15,9 @@ modules.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from unitsel.lazy import attach
 
 _HOMES = {
     "ENGLISH_PHONEME_TARGETS": "dvm",
@@ -63,18 +64,7 @@ if TYPE_CHECKING:
     from unitsel.parametric.synthesizer import DEMO_FPS, ParametricResult, ParametricSynthesizer
 
 
-def __getattr__(name: str):
-    """Import a public name's module on first use (module docstring)."""
-    home = _HOMES.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_HOMES})
+__getattr__, __dir__ = attach(__name__, _HOMES)
 
 
 __all__ = [

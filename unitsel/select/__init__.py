@@ -28,8 +28,9 @@ clustering is imported only to cluster or draw trees.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from unitsel.lazy import attach
 
 if TYPE_CHECKING:
     from unitsel.select.confusion import (
@@ -103,19 +104,7 @@ _HOMES = {
 }
 
 
-def __getattr__(name: str):
-    """Import an exported name's module on first use (DESIGN.md §11: a call pays only for what
-    it uses)."""
-    home = _HOMES.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_HOMES})
+__getattr__, __dir__ = attach(__name__, _HOMES)
 
 
 __all__ = [
