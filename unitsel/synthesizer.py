@@ -51,6 +51,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from unitsel.corpus.clips import ClipTimes, output_frame_count
 from unitsel.errors import UnitselError
 from unitsel.export.cues import cues_from_utterance
 from unitsel.export.track import MouthTrack
@@ -67,7 +68,7 @@ from unitsel.render.background import (
 from unitsel.render.composite import BLENDS, CompositeLayers, Compositor
 from unitsel.render.frames import FrameRenderer
 from unitsel.render.morph import MorphMesh, blend_shapes
-from unitsel.render.timewarp import ClipTimes, TimeWarp, output_frame_count, time_warp
+from unitsel.render.timewarp import TimeWarp, time_warp
 from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, CostWeights
 from unitsel.select.lattice import corpus_fps, select_units
 from unitsel.select.selection import Selection

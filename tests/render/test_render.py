@@ -48,7 +48,7 @@ def psnr(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_frame_count_rounds_half_up_and_centres_are_mid_frame():
-    from unitsel.render.timewarp import frame_centres, output_frame_count
+    from unitsel.corpus.clips import frame_centres, output_frame_count
 
     assert output_frame_count(3.0, 25) == 75
     assert output_frame_count(2.98, 25) == 75  # 74.5 frames: half up, as GRID's 75
@@ -62,7 +62,8 @@ def test_frame_count_rounds_half_up_and_centres_are_mid_frame():
 def test_a_recording_time_warped_onto_its_own_alignment_plays_its_frames(corpus):
     """One run, targets = the clips' own times: output frame k is recording frame k (the
     time-warp and the corpus builder use the same frame-centre rule)."""
-    from unitsel.render.timewarp import ClipTimes, output_frame_count, time_warp
+    from unitsel.corpus.clips import ClipTimes, output_frame_count
+    from unitsel.render.timewarp import time_warp
 
     for recording in corpus.recordings:
         ids = corpus.units_of(recording.id)
@@ -79,7 +80,7 @@ def test_a_recording_time_warped_onto_its_own_alignment_plays_its_frames(corpus)
 
 def clip_times(rows, lengths, starts, fps=25.0):
     """Clips aligned at ``starts`` (s) whose frames fill their interval exactly."""
-    from unitsel.render.timewarp import ClipTimes
+    from unitsel.corpus.clips import ClipTimes
 
     starts = np.asarray(starts, dtype=float)
     lengths = np.asarray(lengths)
@@ -98,7 +99,7 @@ def test_nearest_frame_stretches_and_squeezes():
     np.testing.assert_array_equal(warp.rows[:, 0], [100, 100, 101, 101, 201, 203])
     np.testing.assert_array_equal(warp.join_frames, [4])
     # a clip whose alignment is shorter than a frame ("short" in the corpus) always shows it
-    from unitsel.render.timewarp import ClipTimes
+    from unitsel.corpus.clips import ClipTimes
 
     short = ClipTimes.of([7], [1], [2.0], [2.01], [2.02], 25.0)
     warp = time_warp([0.0], [0.2], short, [0], 5, 25)

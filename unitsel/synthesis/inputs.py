@@ -30,9 +30,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from unitsel.corpus.clips import output_frame_count
 from unitsel.errors import UnitselError
 from unitsel.media.audio import AudioTrack
-from unitsel.render.timewarp import output_frame_count
 from unitsel.text.utterance import Utterance
 
 if TYPE_CHECKING:
