@@ -69,7 +69,7 @@ from unitsel.render.composite import BLENDS, CompositeLayers, Compositor
 from unitsel.render.frames import FrameRenderer
 from unitsel.render.morph import MorphMesh, blend_shapes
 from unitsel.render.timewarp import TimeWarp, time_warp
-from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, CostWeights
+from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, DEFAULT_BETA, CostWeights
 from unitsel.select.lattice import corpus_fps, select_units
 from unitsel.select.selection import Selection
 from unitsel.synthesis.inputs import read_inputs
@@ -149,7 +149,7 @@ class Synthesizer:
     background : path, optional
         A photo or video of the speaker to composite onto; default the corpus stretch that
         needs the least correction (:func:`unitsel.render.background.choose_background_stretch`).
-    alpha, gamma, backoff_weight, prune_to
+    alpha, beta, gamma, backoff_weight, prune_to
         The selection's weights (:func:`unitsel.select.lattice.select_units`).
     colour_match : bool
         Match the patch's colour and brightness to the background around the mask.
@@ -168,6 +168,7 @@ class Synthesizer:
         blend: str = "feather",
         background: str | Path | None = None,
         alpha: float = DEFAULT_ALPHA,
+        beta: float = DEFAULT_BETA,
         gamma: float = 0.0,
         backoff_weight: float = DEFAULT_BACKOFF_WEIGHT,
         prune_to: int | None = None,
@@ -190,7 +191,7 @@ class Synthesizer:
         if not background_seconds > 0:
             raise UnitselError(f"background_seconds must be positive, got {background_seconds}")
         try:
-            CostWeights(alpha, gamma, backoff_weight)
+            CostWeights(alpha, gamma, backoff_weight, beta)
         except ValueError as error:
             raise UnitselError(str(error)) from None
         if prune_to is not None and prune_to < 1:
@@ -199,6 +200,7 @@ class Synthesizer:
         self.blend = blend
         self.background = None if background is None else Path(background)
         self.alpha, self.gamma, self.backoff_weight = alpha, gamma, backoff_weight
+        self.beta = beta
         self.prune_to = prune_to
         self.background_seconds = float(background_seconds)
         self.geometry = geometry or self._corpus_geometry(corpus)
@@ -291,7 +293,8 @@ class Synthesizer:
                              lang=lang, fps=self.fps, no_audio=no_audio, fit_audio=fit_audio,
                              rate=rate, duration_model=self._duration_model)
         utterance, audio_track = inputs.utterance, inputs.audio
-        selection = select_units(self.corpus, utterance, alpha=self.alpha, gamma=self.gamma,
+        selection = select_units(self.corpus, utterance, alpha=self.alpha, beta=self.beta,
+                                 gamma=self.gamma,
                                  backoff_weight=self.backoff_weight, prune_to=self.prune_to)
         result = self.render(utterance, selection, audio_track)
         result.notes[:0] = inputs.notes

@@ -29,7 +29,7 @@ from unitsel.cli.synth import (
     synthesize_and_save,
     synthesize_from_corpus,
 )
-from unitsel.select.costs import DEFAULT_ALPHA
+from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BETA
 
 SAMPLE = "你好，欢迎使用视觉语音合成。"
 
@@ -56,6 +56,9 @@ def add_say_command(subparsers: argparse._SubParsersAction) -> argparse.Argument
     p.add_argument("--rate", type=float, default=1.0, help="speaking-rate factor")
     p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
                    help=f"context vs join weight of the search (default {DEFAULT_ALPHA})")
+    p.add_argument("--beta", type=float, default=DEFAULT_BETA,
+                   help="weight of the trajectory-guide term of the search, >= 0 (0: the "
+                   f"seed's cost; default {DEFAULT_BETA})")
     p.add_argument("--rebuild", action="store_true", help="rebuild the cached demo corpus")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_cue_arguments(p)

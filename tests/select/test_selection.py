@@ -19,6 +19,7 @@ from unitsel.alignment import read_alignment
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
 from unitsel.select.confusion import corpus_trees, default_trees
+from unitsel.select.costs import DEFAULT_BETA
 from unitsel.select.hardness import corpus_hardness
 from unitsel.select.lattice import build_lattice, nearest_labels, select_units
 from unitsel.select.selection import Selection
@@ -434,12 +435,13 @@ def test_cli_select_explain_and_json(corpus, corpus_path, capsys):
     assert main(["select", "--alignment", str(align), "-c", str(corpus_path), "--json",
                  "--alpha", "0.2", "--gamma", "0.5", "--prune", "5"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["weights"] == {"alpha": 0.2, "gamma": 0.5, "backoff_weight": 0.5}
+    assert data["weights"] == {"alpha": 0.2, "beta": DEFAULT_BETA, "gamma": 0.5,
+                               "backoff_weight": 0.5}
     assert data["pruned_to"] == 5 and data["n_units"] == len(data["units"])
     assert [u["label"] for u in data["units"]] == grid_utterance(HELD_OUT).labels
     assert data["total_cost"] == pytest.approx(sum(
-        u["context_cost"] + u["join_cost"] + u["duration_cost"] + u["backoff_cost"]
-        for u in data["units"]), abs=1e-9)
+        u["context_cost"] + u["guide_cost"] + u["join_cost"] + u["duration_cost"]
+        + u["backoff_cost"] for u in data["units"]), abs=1e-9)
 
     # Text in the corpus's language (English by default), timed by its duration model.
     assert main(["select", "bin green in t five soon", "-c", str(corpus_path)]) == 0

@@ -97,14 +97,15 @@ def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
 
 
 def _add_select(sub: argparse._SubParsersAction) -> None:
-    from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT
+    from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, DEFAULT_BETA
 
     p = sub.add_parser(
         "select",
         help="choose one corpus clip per target unit (the unit-selection search)",
         description="Choose one clip of CORPUS for every target unit of TEXT (times from the "
         "corpus's fitted duration model) or of an alignment file, minimising "
-        "alpha*VD + (1-alpha)*SD (+ gamma*duration + w_b*backoff). Prints a summary; --explain "
+        "alpha*VD + beta*TG + (1-alpha)*SD (+ gamma*duration + w_b*backoff). Prints a summary; "
+        "--explain "
         "prints the table of choices, --json the whole selection.",
     )
     p.add_argument("text", nargs="?", help="the sentence (in the corpus's language)")
@@ -115,6 +116,9 @@ def _add_select(sub: argparse._SubParsersAction) -> None:
                    help="language of the input (default: the corpus's)")
     p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
                    help=f"context weight in [0, 1] (default {DEFAULT_ALPHA})")
+    p.add_argument("--beta", type=float, default=DEFAULT_BETA,
+                   help="weight of the trajectory-guide term, >= 0 (0: the seed's cost; "
+                   f"default {DEFAULT_BETA})")
     p.add_argument("--gamma", type=float, default=0.0,
                    help="weight of the duration term, >= 0 (default 0: the seed's cost)")
     p.add_argument("--backoff-weight", type=float, default=DEFAULT_BACKOFF_WEIGHT,
@@ -160,7 +164,7 @@ def _run_select(args: argparse.Namespace) -> int:
             utterance = text_to_utterance(args.text, lang, rate=args.rate, model=model)
         try:
             selection = select_units(
-                corpus, utterance, alpha=args.alpha, gamma=args.gamma,
+                corpus, utterance, alpha=args.alpha, beta=args.beta, gamma=args.gamma,
                 backoff_weight=args.backoff_weight, prune_to=args.prune,
                 hardness=args.hardness, trees=args.trees)
         except UnitselError:
@@ -168,7 +172,7 @@ def _run_select(args: argparse.Namespace) -> int:
         except ValueError as error:  # weights or --prune out of range
             message = str(error).replace("or None for the exact search",
                                          "or leave --prune out for the exact search")
-            for name, flag in (("alpha", "--alpha"), ("gamma", "--gamma"),
+            for name, flag in (("alpha", "--alpha"), ("beta", "--beta"), ("gamma", "--gamma"),
                                ("backoff_weight", "--backoff-weight"), ("prune_to", "--prune")):
                 if message.startswith(f"{name}="):  # name the option the user typed
                     message = f"{flag} {message[len(name) + 1:]}"

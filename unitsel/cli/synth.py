@@ -20,7 +20,7 @@ from unitsel.errors import UnitselError
 def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``unitsel synth`` to the ``unitsel`` subcommands; returns its parser."""
     from unitsel.render.composite import BLENDS
-    from unitsel.select.costs import DEFAULT_ALPHA
+    from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BETA
 
     p = subparsers.add_parser(
         "synth",
@@ -65,6 +65,9 @@ def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
                    help="write PNG frames (and audio.wav) into DIR instead of an mp4")
     p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
                    help=f"selection context weight in [0, 1] (default {DEFAULT_ALPHA})")
+    p.add_argument("--beta", type=float, default=DEFAULT_BETA,
+                   help="weight of the trajectory-guide term of the search, >= 0 (0: the "
+                   f"seed's cost; default {DEFAULT_BETA})")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_cue_arguments(p)
     p.set_defaults(run=run)
@@ -91,12 +94,13 @@ def run(args: argparse.Namespace) -> int:
 def synthesize_from_corpus(corpus_path, args: argparse.Namespace, command: str,
                            **options) -> int:
     """Open the corpus, synthesise and save what ``args`` ask for with a
-    :class:`~unitsel.synthesizer.Synthesizer` (``options`` beyond ``args.alpha``), close."""
+    :class:`~unitsel.synthesizer.Synthesizer` (``options`` beyond ``args.alpha`` and
+    ``args.beta``), close."""
     from unitsel.corpus import Corpus
     from unitsel.synthesizer import Synthesizer
 
     with Corpus.open(corpus_path) as corpus:
-        synthesizer = Synthesizer(corpus, alpha=args.alpha, **options)
+        synthesizer = Synthesizer(corpus, alpha=args.alpha, beta=args.beta, **options)
         try:
             return synthesize_and_save(synthesizer, args, command)
         finally:
@@ -120,6 +124,8 @@ def check_synth_args(args: argparse.Namespace) -> None:
         raise UnitselError("--no-audio and --audio contradict each other; give one")
     if not 0.0 <= args.alpha <= 1.0:
         raise UnitselError(f"--alpha must be in [0, 1], got {args.alpha}")
+    if not args.beta >= 0.0:
+        raise UnitselError(f"--beta must be 0 or more, got {args.beta}")
     if args.output:
         check_video_path(args.output)
     else:

@@ -2,7 +2,8 @@
 
 For target unit *i* and corpus candidate *j* (the seed's cost plus two optional terms):
 
-    target cost      = alpha * VD(i, j) + gamma * |log(d_j / d_i)| + w_b * D(label_i, label_j)
+    target cost      = alpha * VD(i, j) + beta * TG(i, j) + gamma * |log(d_j / d_i)|
+                       + w_b * D(label_i, label_j)
     transition cost  = (1 - alpha) * SD(j_i, j_{i+1})
 
 The functions here work on label *indices* into one inventory (``get_language(lang).labels()``):
@@ -31,6 +32,10 @@ from unitsel.text.utterance import CONTEXT_OFFSETS, Utterance
 DEFAULT_ALPHA = 0.2
 # gamma = 0 reproduces the seed's cost exactly (DESIGN.md §4, "Duration").
 DEFAULT_GAMMA = 0.0
+# beta = 0 is the seed's cost (DESIGN.md §4, "Trajectory guide"; unitsel.select.guide). The
+# default comes from 5-fold cross-validation over the 286 shared GRID sentences
+# (benchmarks/tune_guide.py; README, "Choosing alpha and beta").
+DEFAULT_BETA = 0.0
 # VD lies in [0, 2]; w_b = 0.5 makes the farthest backoff (D = 1) cost a quarter of the worst
 # context mismatch: a backed-off clip is used when it is clearly better, not at any price.
 DEFAULT_BACKOFF_WEIGHT = 0.5
@@ -51,11 +56,15 @@ class CostWeights:
         Weight (>= 0) of the duration term ``|log(d_candidate / d_target)|``; 0 is the seed's cost.
     backoff_weight : float
         Weight w_b (>= 0) of the backoff penalty ``D(target label, candidate label)``.
+    beta : float
+        Weight (>= 0) of the trajectory-guide term TG (:mod:`unitsel.select.guide`); 0 is the
+        seed's cost.
     """
 
     alpha: float = DEFAULT_ALPHA
     gamma: float = DEFAULT_GAMMA
     backoff_weight: float = DEFAULT_BACKOFF_WEIGHT
+    beta: float = DEFAULT_BETA
 
     def __post_init__(self) -> None:
         checks = (
@@ -63,6 +72,7 @@ class CostWeights:
             ("gamma", self.gamma, 0.0, math.inf, "the duration weight gamma must be >= 0"),
             ("backoff_weight", self.backoff_weight, 0.0, math.inf,
              "the backoff weight w_b must be >= 0"),
+            ("beta", self.beta, 0.0, math.inf, "the trajectory-guide weight beta must be >= 0"),
         )
         for name, value, low, high, rule in checks:
             try:
@@ -245,13 +255,18 @@ def unit_cost(
     weights: CostWeights,
     duration: np.ndarray | float = 0.0,
     backoff: np.ndarray | float = 0.0,
+    guide: np.ndarray | float = 0.0,
 ) -> np.ndarray:
-    """Target cost of candidates: alpha·VD + gamma·|log(d_c/d_t)| + w_b·D (DESIGN.md §4).
+    """Target cost of candidates: alpha·VD + beta·TG + gamma·|log(d_c/d_t)| + w_b·D
+    (DESIGN.md §4).
 
-    ``visual`` is VD, ``duration`` the :func:`duration_mismatch`, ``backoff`` the
-    :func:`backoff_distance`, all unweighted.
+    ``visual`` is VD, ``guide`` the trajectory-guide distance TG
+    (:meth:`unitsel.select.guide.TrajectoryGuide.distances`), ``duration`` the
+    :func:`duration_mismatch`, ``backoff`` the :func:`backoff_distance`, all unweighted.
     """
     total = weights.alpha * np.asarray(visual, dtype=np.float64)
+    if weights.beta:  # beta = 0: the seed's cost, whatever the guide says
+        total = total + weights.beta * np.asarray(guide, dtype=np.float64)
     if weights.gamma:  # gamma = 0: the seed's cost, whatever the durations
         total = total + weights.gamma * np.asarray(duration, dtype=np.float64)
     if weights.backoff_weight:

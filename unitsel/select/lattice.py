@@ -48,11 +48,13 @@ from typing import Any
 import numpy as np
 
 from unitsel.corpus import CONTEXT_FIELDS
+from unitsel.corpus.clips import output_frame_count
 from unitsel.errors import UnitselError
 from unitsel.select.confusion import ConfusionTrees, corpus_trees, default_trees
 from unitsel.select.costs import (
     DEFAULT_ALPHA,
     DEFAULT_BACKOFF_WEIGHT,
+    DEFAULT_BETA,
     CostTables,
     CostWeights,
     ShapeRanges,
@@ -62,6 +64,7 @@ from unitsel.select.costs import (
     shape_distance,
     visual_distance,
 )
+from unitsel.select.guide import DEFAULT_TAU, GuideTrack, TrajectoryGuide
 from unitsel.select.hardness import Hardness, corpus_hardness
 from unitsel.select.selection import Run, SelectedUnit, Selection
 from unitsel.select.viterbi import Lattice, LatticeColumn, SearchResult, viterbi
@@ -266,17 +269,20 @@ class SelectionLattice:
     trees: str
     candidates: _CorpusCandidates
     excluded: tuple[str, ...] = ()
+    guide: TrajectoryGuide | None = None
+    guide_track: GuideTrack | None = None
 
     def select(
         self,
         *,
         alpha: float = DEFAULT_ALPHA,
+        beta: float = DEFAULT_BETA,
         gamma: float = 0.0,
         backoff_weight: float = DEFAULT_BACKOFF_WEIGHT,
         prune_to: int | None = None,
     ) -> Selection:
         """The best clip sequence through this lattice (see :func:`select_units`)."""
-        weights = CostWeights(alpha, gamma, backoff_weight)
+        weights = CostWeights(alpha, gamma, backoff_weight, beta)
         result = viterbi(self.lattice, self.ranges, weights, prune_to=prune_to)
         return _selection(self, result)
 
@@ -285,6 +291,7 @@ class SelectionLattice:
         clips: Sequence[int],
         *,
         alpha: float = DEFAULT_ALPHA,
+        beta: float = DEFAULT_BETA,
         gamma: float = 0.0,
         backoff_weight: float = DEFAULT_BACKOFF_WEIGHT,
     ) -> Selection:
@@ -302,8 +309,8 @@ class SelectionLattice:
             Corpus unit id of one clip per target unit. Any usable clip with lip measures at
             both ends will do, also one outside its column (a clip of another label pays the
             backoff term ``w_b·D(target label, clip label)``).
-        alpha, gamma, backoff_weight : float
-            The weights, as for :meth:`select`.
+        alpha, beta, gamma, backoff_weight : float
+            The weights, as for :meth:`select` (TG against this lattice's guide).
 
         Returns
         -------
@@ -316,9 +323,10 @@ class SelectionLattice:
             For a number of clips other than the number of target units, or clips the corpus
             cannot join (unknown ids, unusable, or without lip measures).
         """
-        CostWeights(alpha, gamma, backoff_weight)  # bad weights fail before the lattice is built
+        CostWeights(alpha, gamma, backoff_weight, beta)  # bad weights fail before any work
         restricted = replace(self, **self._restricted_to(clips))
-        return restricted.select(alpha=alpha, gamma=gamma, backoff_weight=backoff_weight)
+        return restricted.select(alpha=alpha, beta=beta, gamma=gamma,
+                                 backoff_weight=backoff_weight)
 
     def _restricted_to(self, clips: Sequence[int]) -> dict[str, Any]:
         """The lattice fields of a lattice whose column ``n`` holds only ``clips[n]``."""
@@ -334,7 +342,7 @@ class SelectionLattice:
         frame = 1.0 / self.fps
         pools = [self.candidates.pool(clips[n:n + 1], frame) for n in range(len(clips))]
         lattice, ids, labels = _lattice_of(pools, self.utterance, self.tables,
-                                           self.target_durations)
+                                           self.target_durations, self.guide, self.guide_track)
         return {"lattice": lattice, "unit_ids": ids, "candidate_labels": labels}
 
 
@@ -345,6 +353,7 @@ def build_lattice(
     hardness: str | Hardness = "corpus",
     trees: str | ConfusionTrees = "corpus",
     exclude_labels: Iterable[str] = (),
+    guide_tau: float = DEFAULT_TAU,
 ) -> SelectionLattice:
     """One column of candidates per target unit of ``utterance`` (module docstring).
 
@@ -359,6 +368,8 @@ def build_lattice(
         D of VD and of the backoff: the corpus's trees or the static-viseme default trees.
     exclude_labels : iterable of str
         Treat these labels as if the corpus had no clip of them (ablations; they back off).
+    guide_tau : float
+        Temperature of the trajectory guide's context weights (:mod:`unitsel.select.guide`).
 
     Raises
     ------
@@ -410,8 +421,17 @@ def build_lattice(
     frame = 1.0 / fps
     pools = {label: candidates.pool(ids, frame) for label, ids in served.items()}
     target_durations = np.array([max(u.duration, frame) for u in utterance.units])
-    lattice, ids, cand_labels = _lattice_of([pools[label] for label in labels], utterance,
-                                            tables, target_durations)
+    column_pools = [pools[label] for label in labels]
+    guide = TrajectoryGuide(corpus, tau=guide_tau)
+    contexts = tables.utterance_contexts(utterance)
+    guide_track = guide.predict(
+        [u.start for u in utterance.units], [u.end for u in utterance.units],
+        [pool.ids for pool in column_pools],
+        [visual_distance(contexts[n], pool.contexts, tables.distance_matrix, tables.hardness)
+         for n, pool in enumerate(column_pools)],
+        output_frame_count(utterance.end, fps), fps)
+    lattice, ids, cand_labels = _lattice_of(column_pools, utterance, tables, target_durations,
+                                            guide, guide_track)
     return SelectionLattice(
         corpus=corpus,
         utterance=utterance,
@@ -427,13 +447,17 @@ def build_lattice(
         trees=trees_source,
         candidates=candidates,
         excluded=excluded,
+        guide=guide,
+        guide_track=guide_track,
     )
 
 
 def _lattice_of(pools: Sequence[_Pool], utterance: Utterance, tables: CostTables,
-                target_durations: np.ndarray) -> tuple[Lattice, np.ndarray, np.ndarray]:
+                target_durations: np.ndarray, guide: TrajectoryGuide | None = None,
+                guide_track: GuideTrack | None = None,
+                ) -> tuple[Lattice, np.ndarray, np.ndarray]:
     """The lattice of one candidate pool per target unit, with the unit id and label index of
-    every candidate (flattened like the lattice)."""
+    every candidate (flattened like the lattice); TG against ``guide_track`` when given."""
     contexts = tables.utterance_contexts(utterance)
     columns = []
     for n, (unit, pool) in enumerate(zip(utterance.units, pools, strict=True)):
@@ -445,6 +469,8 @@ def _lattice_of(pools: Sequence[_Pool], utterance: Utterance, tables: CostTables
             recording=pool.recording, position=pool.position,
             duration=duration_mismatch(pool.durations, float(target_durations[n])),
             backoff=backoff_distance(target, pool.labels, tables.distance_matrix),
+            guide=None if guide is None or guide_track is None else guide.distances(
+                guide_track, n, unit.start, unit.end, pool.ids),
         ))
     return (Lattice.from_columns(columns),
             np.concatenate([pool.ids for pool in pools]).astype(np.int64),
@@ -471,12 +497,14 @@ def select_units(
     utterance: Utterance,
     *,
     alpha: float = DEFAULT_ALPHA,
+    beta: float = DEFAULT_BETA,
     gamma: float = 0.0,
     backoff_weight: float = DEFAULT_BACKOFF_WEIGHT,
     prune_to: int | None = None,
     hardness: str | Hardness = "corpus",
     trees: str | ConfusionTrees = "corpus",
     exclude_labels: Iterable[str] = (),
+    guide_tau: float = DEFAULT_TAU,
 ) -> Selection:
     """Choose one corpus clip per target unit of ``utterance`` (DESIGN.md §4).
 
@@ -487,6 +515,9 @@ def select_units(
         Target units with times (from text and a duration model, or from an alignment).
     alpha : float
         Context weight in [0, 1]: target cost alpha·VD, join cost (1 - alpha)·SD.
+    beta : float
+        Weight (>= 0) of the trajectory-guide term TG (:mod:`unitsel.select.guide`); 0 is the
+        seed's cost.
     gamma : float
         Weight (>= 0) of the duration term |log(d_clip / d_target)|; 0 is the seed's cost.
     backoff_weight : float
@@ -498,6 +529,8 @@ def select_units(
     trees : {"corpus", "default"} or ConfusionTrees
     exclude_labels : iterable of str
         Labels treated as absent from the corpus (they back off).
+    guide_tau : float
+        Temperature of the guide's context weights.
 
     Returns
     -------
@@ -511,10 +544,10 @@ def select_units(
         For alpha, gamma, backoff_weight or prune_to out of range
         (:class:`unitsel.select.costs.CostWeights`).
     """
-    CostWeights(alpha, gamma, backoff_weight)  # bad weights fail before the lattice is built
+    CostWeights(alpha, gamma, backoff_weight, beta)  # bad weights fail before any work
     lattice = build_lattice(corpus, utterance, hardness=hardness, trees=trees,
-                            exclude_labels=exclude_labels)
-    return lattice.select(alpha=alpha, gamma=gamma, backoff_weight=backoff_weight,
+                            exclude_labels=exclude_labels, guide_tau=guide_tau)
+    return lattice.select(alpha=alpha, beta=beta, gamma=gamma, backoff_weight=backoff_weight,
                           prune_to=prune_to)
 
 
@@ -558,6 +591,7 @@ def _selection(lattice: SelectionLattice, result: SearchResult) -> Selection:
             duration_cost=float(result.duration_cost[k]),
             backoff_cost=float(result.backoff_cost[k]), run=int(run_ids[k]),
             candidates=int(result.candidates[k]),
+            guide_distance=float(lat.guide[chosen[k]]), guide_cost=float(result.guide_cost[k]),
         ))
     runs = []
     starts = [k for k in range(n) if k == 0 or not result.consecutive[k]]

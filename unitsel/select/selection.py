@@ -51,6 +51,9 @@ class SelectedUnit:
         D(label, clip_label) (0 without backoff).
     context_cost, join_cost, duration_cost, backoff_cost : float
         alpha·VD, (1 - alpha)·SD, gamma·|log ratio| and w_b·D: this unit's share of the total.
+    guide_distance, guide_cost : float
+        TG of the clip against the trajectory guide (unweighted, :mod:`unitsel.select.guide`)
+        and beta·TG.
     run : int
         Index of the contiguous run (:class:`Run`) the clip belongs to.
     candidates : int
@@ -78,6 +81,8 @@ class SelectedUnit:
     backoff_cost: float
     run: int
     candidates: int
+    guide_distance: float = 0.0
+    guide_cost: float = 0.0
 
     @property
     def backoff_label(self) -> str | None:
@@ -87,7 +92,8 @@ class SelectedUnit:
     @property
     def cost(self) -> float:
         """This unit's share of the total cost."""
-        return self.context_cost + self.join_cost + self.duration_cost + self.backoff_cost
+        return (self.context_cost + self.guide_cost + self.join_cost + self.duration_cost
+                + self.backoff_cost)
 
 
 @dataclass(frozen=True)
@@ -167,7 +173,8 @@ class Selection:
     def parts_total(self) -> float:
         """Sum of every unit's cost parts (equals :attr:`total_cost` up to rounding)."""
         return math.fsum(x for u in self.units for x in
-                         (u.context_cost, u.join_cost, u.duration_cost, u.backoff_cost))
+                         (u.context_cost, u.guide_cost, u.join_cost, u.duration_cost,
+                          u.backoff_cost))
 
     def summary(self) -> str:
         """One line for people: units, joins, runs, backoffs, total cost, weights."""
@@ -181,20 +188,20 @@ class Selection:
             f", pruned to {self.search.pruned_to} per column")
         return (f"{len(self.units)} units from {recordings} recording(s): {len(self.runs)} runs, "
                 f"{self.n_joins} joins, {len(self.backoffs)} backoffs{backoff}; total cost "
-                f"{self.total_cost:.4f} (alpha={w.alpha:g}, gamma={w.gamma:g}, "
+                f"{self.total_cost:.4f} (alpha={w.alpha:g}, beta={w.beta:g}, gamma={w.gamma:g}, "
                 f"w_b={w.backoff_weight:g}; hardness {self.hardness}, trees {self.trees}"
                 f"{prune})")
 
     def explain(self) -> str:
-        """A table: per target unit its times, the chosen clip (recording:position), VD, SD,
-        duration ratio, backoff and run; then the summary line."""
+        """A table: per target unit its times, the chosen clip (recording:position), VD, TG,
+        SD, duration ratio, backoff and run; then the summary line."""
         clip_names = [f"{u.recording_name}:{u.position}" for u in self.units]
         backoffs = [f"{u.label}->{u.clip_label} D={u.backoff_distance:.2f}" if u.backoff else ""
                     for u in self.units]
         width = max([len("clip"), *map(len, clip_names)])
         b_width = max([len("backoff"), *map(len, backoffs)])
         rows = [f"{'#':>3} {'unit':<5} {'start':>7} {'end':>7}  {'clip':<{width}} {'label':<5} "
-                f"{'VD':>6} {'SD':>7} {'dur':>5}  {'backoff':<{b_width}} {'run':>3}"]
+                f"{'VD':>6} {'TG':>6} {'SD':>7} {'dur':>5}  {'backoff':<{b_width}} {'run':>3}"]
         for u, name, backoff in zip(self.units, clip_names, backoffs, strict=True):
             if u.index == 0:
                 sd = "-"
@@ -203,11 +210,12 @@ class Selection:
             else:
                 sd = f"{u.shape_distance:.4f}"
             rows.append(f"{u.index + 1:>3} {u.label:<5} {u.start:7.3f} {u.end:7.3f}  "
-                        f"{name:<{width}} {u.clip_label:<5} {u.visual_distance:6.3f} {sd:>7} "
+                        f"{name:<{width}} {u.clip_label:<5} {u.visual_distance:6.3f} "
+                        f"{u.guide_distance:6.3f} {sd:>7} "
                         f"{u.duration_ratio:5.2f}  {backoff:<{b_width}} {u.run:>3}")
-        rows.append("VD: context distance; SD: shape distance of the join into the clip "
-                    "(natural: the next clip of the same recording); dur: clip / target "
-                    "duration")
+        rows.append("VD: context distance; TG: distance to the trajectory guide; SD: shape "
+                    "distance of the join into the clip (natural: the next clip of the same "
+                    "recording); dur: clip / target duration")
         rows.append(self.summary())
         return "\n".join(rows)
 
@@ -219,7 +227,8 @@ class Selection:
             "version": 1,
             "corpus": self.corpus,
             "language": self.language,
-            "weights": {"alpha": w.alpha, "gamma": w.gamma, "backoff_weight": w.backoff_weight},
+            "weights": {"alpha": w.alpha, "beta": w.beta, "gamma": w.gamma,
+                        "backoff_weight": w.backoff_weight},
             "hardness": self.hardness,
             "trees": self.trees,
             "pruned_to": None if self.search is None else self.search.pruned_to,
@@ -238,11 +247,13 @@ class Selection:
                 "index": u.index, "label": u.label, "start": u.start, "end": u.end,
                 "clip": u.clip, "clip_label": u.clip_label, "recording": u.recording,
                 "recording_name": u.recording_name, "position": u.position,
-                "visual_distance": u.visual_distance, "shape_distance": u.shape_distance,
+                "visual_distance": u.visual_distance, "guide_distance": u.guide_distance,
+                "shape_distance": u.shape_distance,
                 "natural_join": u.natural_join, "duration_ratio": u.duration_ratio,
                 "backoff": u.backoff, "backoff_label": u.backoff_label,
                 "backoff_distance": u.backoff_distance, "context_cost": u.context_cost,
-                "join_cost": u.join_cost, "duration_cost": u.duration_cost,
+                "guide_cost": u.guide_cost, "join_cost": u.join_cost,
+                "duration_cost": u.duration_cost,
                 "backoff_cost": u.backoff_cost, "run": u.run, "candidates": u.candidates,
             } for u in self.units],
         }

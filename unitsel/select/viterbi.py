@@ -46,7 +46,8 @@ from unitsel.select.costs import (
 #: ~32 MB. Read at each call.
 NUMPY_BLOCK_ELEMENTS = 1 << 22
 
-_FLOAT_FIELDS = ("visual", "duration", "backoff", "h_first", "w_first", "h_last", "w_last")
+_FLOAT_FIELDS = ("visual", "duration", "backoff", "guide", "h_first", "w_first", "h_last",
+                 "w_last")
 _INT_FIELDS = ("recording", "position")
 _INT32_MIN, _INT32_MAX = int(np.iinfo(np.int32).min), int(np.iinfo(np.int32).max)
 
@@ -72,6 +73,8 @@ class LatticeColumn:
     backoff : (K,) float array, optional
         ``D(target label, candidate label)`` (:func:`unitsel.select.costs.backoff_distance`); 0 if
         None.
+    guide : (K,) float array, optional
+        The trajectory-guide distance TG (:mod:`unitsel.select.guide`); 0 if None.
     """
 
     visual: np.ndarray
@@ -83,6 +86,7 @@ class LatticeColumn:
     position: np.ndarray
     duration: np.ndarray | None = None
     backoff: np.ndarray | None = None
+    guide: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(np.asarray(self.visual))
@@ -106,6 +110,7 @@ class Lattice:
     w_last: np.ndarray
     recording: np.ndarray
     position: np.ndarray
+    guide: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         offsets = np.ascontiguousarray(self.offsets, dtype=np.int64)
@@ -118,6 +123,8 @@ class Lattice:
                              "labels before searching")
         object.__setattr__(self, "offsets", offsets)
         total = int(offsets[-1])
+        if self.guide is None:
+            object.__setattr__(self, "guide", np.zeros(total))
         for name in _FLOAT_FIELDS + _INT_FIELDS:
             values = np.asarray(getattr(self, name))
             if name in _INT_FIELDS:
@@ -179,8 +186,9 @@ class Lattice:
                                 for name in _FLOAT_FIELDS + _INT_FIELDS})
 
     def target_costs(self, weights: CostWeights) -> np.ndarray:
-        """(M,) target cost alpha·VD + gamma·dur + w_b·backoff of every candidate (DESIGN.md §4)."""
-        return unit_cost(self.visual, weights, self.duration, self.backoff)
+        """(M,) target cost alpha·VD + beta·TG + gamma·dur + w_b·backoff of every candidate
+        (DESIGN.md §4)."""
+        return unit_cost(self.visual, weights, self.duration, self.backoff, self.guide)
 
     def subset(self, keep: Sequence[np.ndarray]) -> Lattice:
         """The lattice of candidates ``keep[n]`` (indices within column ``n``) of each column."""
@@ -204,8 +212,8 @@ class SearchResult:
         pruned).
     total_cost : float
         The minimum total cost; equals the sum of all per-step parts.
-    context_cost, duration_cost, backoff_cost : (N,) float arrays
-        alpha·VD, gamma·|log(d_c/d_t)| and w_b·D of each chosen candidate.
+    context_cost, guide_cost, duration_cost, backoff_cost : (N,) float arrays
+        alpha·VD, beta·TG, gamma·|log(d_c/d_t)| and w_b·D of each chosen candidate.
     join_cost : (N,) float array
         (1 - alpha)·SD of the join from step n - 1 into step n (0 at n = 0).
     consecutive : (N,) bool array
@@ -232,15 +240,20 @@ class SearchResult:
     candidates: np.ndarray
     pruned_to: int | None
     method: str
+    guide_cost: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.guide_cost is None:
+            object.__setattr__(self, "guide_cost", np.zeros(len(self.choice)))
 
     @property
     def target_cost(self) -> np.ndarray:
-        """Per-step target cost: context + duration + backoff."""
-        return self.context_cost + self.duration_cost + self.backoff_cost
+        """Per-step target cost: context + guide + duration + backoff."""
+        return self.context_cost + self.guide_cost + self.duration_cost + self.backoff_cost
 
     def parts_total(self) -> float:
         """Sum of all per-step parts (equals :attr:`total_cost` up to rounding)."""
-        return math.fsum(np.concatenate([self.context_cost, self.join_cost,
+        return math.fsum(np.concatenate([self.context_cost, self.guide_cost, self.join_cost,
                                          self.duration_cost, self.backoff_cost]))
 
     def describe(self) -> str:
@@ -248,14 +261,15 @@ class SearchResult:
         note = (f"pruned to the {self.pruned_to} lowest target costs per column"
                 if self.pruned_to is not None else "exact search over all candidates")
         rows = [f"total cost {self.total_cost:.4f} (alpha={self.weights.alpha}, "
-                f"gamma={self.weights.gamma}, w_b={self.weights.backoff_weight}; {note})",
-                f"{'step':>4} {'choice':>7} {'of':>6} {'alpha*VD':>9} {'(1-a)*SD':>9} "
-                f"{'duration':>9} {'backoff':>9}"]
+                f"beta={self.weights.beta}, gamma={self.weights.gamma}, "
+                f"w_b={self.weights.backoff_weight}; {note})",
+                f"{'step':>4} {'choice':>7} {'of':>6} {'alpha*VD':>9} {'beta*TG':>9} "
+                f"{'(1-a)*SD':>9} {'duration':>9} {'backoff':>9}"]
         for n in range(len(self.choice)):
             join = "natural" if self.consecutive[n] else f"{self.join_cost[n]:9.4f}"
             rows.append(f"{n:>4} {self.choice[n]:>7} {self.candidates[n]:>6} "
-                        f"{self.context_cost[n]:9.4f} {join:>9} {self.duration_cost[n]:9.4f} "
-                        f"{self.backoff_cost[n]:9.4f}")
+                        f"{self.context_cost[n]:9.4f} {self.guide_cost[n]:9.4f} {join:>9} "
+                        f"{self.duration_cost[n]:9.4f} {self.backoff_cost[n]:9.4f}")
         return "\n".join(rows)
 
 
@@ -411,6 +425,7 @@ def _explain_path(lattice, choice, total, weights, ranges, sizes, prune_to, meth
         duration_cost=weights.gamma * lattice.duration[chosen] if weights.gamma else zero,
         backoff_cost=(weights.backoff_weight * lattice.backoff[chosen]
                       if weights.backoff_weight else zero.copy()),
+        guide_cost=weights.beta * lattice.guide[chosen] if weights.beta else zero.copy(),
         consecutive=consecutive,
         weights=weights,
         candidates=np.asarray(sizes, dtype=np.int64),
