@@ -1,14 +1,14 @@
 """Corpus statistics stored with a corpus (DESIGN.md §4, §6).
 
 - **Duration model**: per-label mean and spread of the aligned unit durations
-  (:meth:`unitsel.text.durations.DurationModel.fit`, all units, usable or not: durations come from
-  the
-  alignment, not the face).
+  (:meth:`unitsel.text.durations.DurationModel.fit`, all units, usable or not: durations come
+  from the alignment, not the face).
 - **Unit features**: one mouth-shape vector per usable clip (:func:`unit_features`).
 - **Hardness**: H(u) estimated from those features
-  (:func:`unitsel.select.hardness.estimate_hardness`;
-  labels with fewer than :data:`MIN_CLIPS` clips keep the inventory default, and the stored
-  :class:`~unitsel.select.hardness.Hardness` says which were estimated).
+  (:func:`unitsel.select.hardness.estimate_hardness`) and shrunk toward the inventory default
+  with :data:`HARDNESS_PRIOR_CLIPS` pseudo-clips; labels with fewer than :data:`MIN_CLIPS`
+  clips keep the default, and the stored :class:`~unitsel.select.hardness.Hardness` says which
+  were estimated.
 - **Confusion trees**: clustered from the per-label mean features
   (:func:`unitsel.select.confusion.trees_from_samples`).
 - **Shape ranges**: min and max of inner-lip height, outer-lip height and lip width over every
@@ -49,6 +49,10 @@ from unitsel.text.durations import DurationModel
 #: A label needs this many usable clips to have its hardness and tree position measured, and
 #: fewer is reported as poor coverage.
 MIN_CLIPS = 3
+#: Pseudo-clips of the hardness shrinkage toward the inventory default
+#: (:func:`unitsel.select.hardness.estimate_hardness`): a label with 10 clips is half its own
+#: estimate, half the default; GRID's common phones (100+ clips) keep their own.
+HARDNESS_PRIOR_CLIPS = 10.0
 
 #: The unit feature, in vector order (module docstring).
 UNIT_FEATURES = ("h_mean", "h_min", "w_mean", "o_mean", "o_min")
@@ -124,7 +128,7 @@ def corpus_statistics(corpus: Corpus) -> dict[str, Any]:
     """Every statistic, JSON-ready, keyed by the names the reader expects."""
     samples = feature_samples(corpus)
     hardness = estimate_hardness(samples, defaults=default_hardness(corpus.language),
-                                 min_count=MIN_CLIPS)
+                                 min_count=MIN_CLIPS, prior_clips=HARDNESS_PRIOR_CLIPS)
     trees = trees_from_samples(corpus.language, samples, min_count=MIN_CLIPS)
     units = corpus.units
     table = corpus.frame_table
@@ -149,6 +153,7 @@ def corpus_statistics(corpus: Corpus) -> dict[str, Any]:
 
 
 __all__ = [
+    "HARDNESS_PRIOR_CLIPS",
     "MIN_CLIPS",
     "UNIT_FEATURES",
     "corpus_statistics",

@@ -106,7 +106,8 @@ def _write() -> None:  # pragma: no cover - run by hand
                 GRID / "align" / f"{name}.align")
         jobs, _ = pair_folder(root / "in")
         build_corpus(jobs, "en", root / "CORPUS", show_progress=False)
-        record = {"grid": grid_fingerprint(root / "CORPUS"), "demo": demo_fingerprint(root)}
+        record = json.loads(RECORD.read_text(encoding="utf-8")) if RECORD.exists() else {}
+        record.update(grid=grid_fingerprint(root / "CORPUS"), demo=demo_fingerprint(root))
     RECORD.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
     print(f"wrote {RECORD}")
 

@@ -419,3 +419,28 @@ def test_stored_trees_are_read_without_scipy_clustering(tmp_path):
                           timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "False"
+
+
+def test_hardness_of_few_clips_is_shrunk_toward_the_default():
+    rng = np.random.default_rng(3)
+    spread = {"a": rng.normal(0, 1.0, (400, 3)), "b": rng.normal(0, 1.0, (400, 3))}
+    # three clips that happen to sit close together look hard without shrinkage
+    few = {**spread, "p": rng.normal(0, 0.2, (3, 3))}
+    many = {**spread, "p": rng.normal(0, 0.2, (300, 3))}
+    defaults = {"a": 0.5, "b": 0.5, "p": 0.2}
+    raw = estimate_hardness(few, defaults=defaults).values["p"]
+    shrunk = estimate_hardness(few, defaults=defaults, prior_clips=10).values["p"]
+    assert raw > 0.9
+    assert abs(shrunk - 0.2) < abs(raw - 0.2)
+    n, k = 3, 10  # the formula: (n * own + k * default) / (n + k), own from the unbiased spread
+    own = float(np.clip(1 - np.mean(np.sum((few["p"] - few["p"].mean(0)) ** 2, 1)) * n / (n - 1)
+                        / np.mean(np.sum((np.concatenate(list(few.values()))
+                                          - np.concatenate(list(few.values())).mean(0)) ** 2, 1)),
+                        0, 1))
+    assert shrunk == pytest.approx((n * own + k * 0.2) / (n + k))
+    # with hundreds of clips the estimate is the label's own
+    plenty = estimate_hardness(many, defaults=defaults, prior_clips=10).values["p"]
+    assert plenty == pytest.approx(estimate_hardness(many, defaults=defaults).values["p"],
+                                   abs=0.03)
+    with pytest.raises(ValueError, match="prior_clips"):
+        estimate_hardness(few, defaults=defaults, prior_clips=-1)

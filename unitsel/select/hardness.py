@@ -116,10 +116,20 @@ def estimate_hardness(
     defaults: Mapping[str, float] | None = None,
     min_count: int = 3,
     source: str = "corpus",
+    prior_clips: float = 0.0,
 ) -> Hardness:
     """Estimate H(u) from the mouth-shape features of each unit's instances (DESIGN.md §4).
 
     H(u) = clip(1 − mean_k |f_k − mean(f_u)|² / mean over all instances |f − mean(f)|², 0, 1)
+
+    With ``prior_clips = k > 0`` the estimate is shrunk toward the label's default H₀(u) as if
+    the default came from ``k`` clips of its own, and the spread of the ``n`` instances is
+    taken unbiased (``n / (n - 1)`` times the mean squared deviation: a few clips always sit
+    closer to their own mean than to the unit's):
+
+        H(u) = (n · Ĥ(u) + k · H₀(u)) / (n + k)
+
+    so three clips no longer make a label look hard, and hundreds keep their own estimate.
 
     Parameters
     ----------
@@ -133,6 +143,9 @@ def estimate_hardness(
         Instances a label needs to be estimated.
     source : str
         Recorded in the result.
+    prior_clips : float
+        Pseudo-count k of the shrinkage toward ``defaults`` (0: none; labels without a default
+        are never shrunk).
 
     Returns
     -------
@@ -142,6 +155,8 @@ def estimate_hardness(
     """
     if min_count < 1:
         raise ValueError(f"min_count must be at least 1, got {min_count}")
+    if not prior_clips >= 0:
+        raise ValueError(f"prior_clips must be 0 or more, got {prior_clips}")
     arrays = sample_arrays(samples)
     defaults = {str(k): float(v) for k, v in (defaults or {}).items()}
     counts = {label: len(a) for label, a in arrays.items()}
@@ -156,7 +171,14 @@ def estimate_hardness(
                 if len(a) < min_count:
                     continue
                 unit_spread = float(np.mean(np.sum((a - a.mean(axis=0)) ** 2, axis=1)))
-                values[label] = float(np.clip(1.0 - unit_spread / total_spread, 0.0, 1.0))
+                prior = defaults.get(label)
+                if prior_clips > 0 and prior is not None:
+                    n = len(a)
+                    unbiased = unit_spread * n / (n - 1) if n > 1 else total_spread
+                    own = float(np.clip(1.0 - unbiased / total_spread, 0.0, 1.0))
+                    values[label] = (n * own + prior_clips * prior) / (n + prior_clips)
+                else:
+                    values[label] = float(np.clip(1.0 - unit_spread / total_spread, 0.0, 1.0))
                 estimated.add(label)
     return Hardness(values, estimated, source if estimated else "default", defaults, counts)
 

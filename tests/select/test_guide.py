@@ -1,0 +1,106 @@
+"""The trajectory guide and its cost TG (DESIGN.md §4, "Trajectory guide"): beta = 0 is the
+seed's search exactly, TG is what its formula says, and the guide predicts held-out GRID
+sentences better than the DVM with default targets."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from unitsel.alignment import read_alignment
+from unitsel.corpus import Corpus
+from unitsel.corpus.clips import ClipTimes, nearest_source_frames, output_frame_count
+from unitsel.select.lattice import build_lattice, select_units
+
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "grid_s1"
+GOLDEN = Path(__file__).resolve().parents[1] / "golden.json"
+HELD_OUT = ("bbal8p", "bgit5s", "lrbr4n", "pwad2n", "sbwb5a")  # not in the small corpus
+
+
+def utterance_of(name: str):
+    return read_alignment(DATA / "align" / f"{name}.align", "en")
+
+
+@pytest.fixture(scope="module")
+def corpus(small_grid_corpus):
+    with Corpus.open(small_grid_corpus) as opened:
+        yield opened
+
+
+def test_beta_zero_is_the_seeds_selection(corpus):
+    """The clips recorded before the guide existed (the golden GRID sentence, seed cost)."""
+    seed = json.loads(GOLDEN.read_text(encoding="utf-8"))["grid_seed"]
+    selection = select_units(corpus, utterance_of(seed["sentence"]), beta=0.0)
+    assert [int(c) for c in selection.clips] == seed["clips"]
+    assert all(u.guide_cost == 0.0 for u in selection.units)
+    # and the guide's term is there, just unweighted
+    assert any(u.guide_distance > 0 for u in selection.units)
+
+
+def test_tg_is_the_mean_normalised_distance_to_the_guide(corpus):
+    lattice = build_lattice(corpus, utterance_of("bgit5s"))
+    track = lattice.guide_track
+    ranges = lattice.guide.ranges
+    height_span = ranges.height_max - ranges.height_min
+    width_span = ranges.width_max - ranges.width_min
+    lips = corpus.lips
+    checked = 0
+    for n, unit in enumerate(lattice.utterance.units):
+        frames = np.flatnonzero(track.units == n)
+        lo, hi = lattice.lattice.offsets[n], lattice.lattice.offsets[n + 1]
+        ids = lattice.unit_ids[lo:hi]
+        tg = lattice.lattice.guide[lo:hi]
+        if not frames.size:
+            assert np.all(tg == 0.0)
+            continue
+        for k in (0, len(ids) // 2, len(ids) - 1):
+            clips = ClipTimes.from_corpus(corpus, ids[k:k + 1])
+            within = nearest_source_frames(track.times[frames], np.array([unit.start]),
+                                           np.array([unit.end]), clips,
+                                           np.zeros(frames.size, dtype=np.int64))
+            rows = clips.rows[0] + within
+            expected = np.nanmean(
+                np.abs(lips[rows, 1] - track.height[frames]) / height_span
+                + np.abs(lips[rows, 2] - track.width[frames]) / width_span)
+            assert tg[k] == pytest.approx(expected, rel=1e-9, abs=1e-12)
+            checked += 1
+    assert checked > 10
+
+
+def test_a_large_beta_follows_the_guide(corpus):
+    utterance = utterance_of("lrbr4n")
+    lattice = build_lattice(corpus, utterance)
+    seed = lattice.select(beta=0.0)
+    guided = lattice.select(beta=50.0)
+    assert sum(u.guide_distance for u in guided.units) < sum(u.guide_distance
+                                                             for u in seed.units)
+    assert guided.total_cost == pytest.approx(guided.parts_total(), abs=1e-9)
+    assert "TG" in guided.explain().splitlines()[0]
+
+
+def _r(a: np.ndarray, b: np.ndarray) -> float:
+    n = min(len(a), len(b))
+    ok = np.isfinite(a[:n]) & np.isfinite(b[:n])
+    return float(np.corrcoef(a[:n][ok], b[:n][ok])[0, 1])
+
+
+def test_guide_predicts_held_out_sentences_better_than_the_default_dvm(corpus):
+    from corpus_tools.measure import measure_recording
+    from unitsel.parametric.dvm import DynamicVisemeModel
+
+    dvm = DynamicVisemeModel("en")
+    fps = float(corpus.recordings[0].fps)
+    guide_r, dvm_r = [], []
+    for name in HELD_OUT:
+        real = measure_recording(DATA / "video" / f"{name}.mpg").lips
+        utterance = utterance_of(name)
+        track = build_lattice(corpus, utterance).guide_track
+        n = output_frame_count(utterance.end, fps)
+        dvm_lips = dvm.track(utterance, fps, n).lips()
+        guide_r.append(_r(track.height, real[:, 1].astype(float)))
+        dvm_r.append(_r(dvm_lips[:, 1], real[:, 1].astype(float)))
+    assert np.mean(guide_r) > np.mean(dvm_r) + 0.02, (guide_r, dvm_r)
+    assert np.mean(guide_r) > 0.7
