@@ -24,14 +24,15 @@ import math
 
 import numpy as np
 
-from unitsel.select.costs import DEFAULT_ALPHA
+from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BETA
 from unitsel.select.lattice import SelectionLattice
 from unitsel.select.selection import Selection
 
 METHODS: dict[str, str] = {
-    "unitsel": f"unit selection, α = {DEFAULT_ALPHA:g} (default)",
-    "alpha0": "α = 0 (shape only)",
-    "alpha1": "α = 1 (context only)",
+    "unitsel": f"unit selection, α = {DEFAULT_ALPHA:g}, β = {DEFAULT_BETA:g} (default)",
+    "seed": f"the seed's cost (α = {DEFAULT_ALPHA:g}, β = 0: no guide)",
+    "alpha0": "α = 0 (shape only, β = 0)",
+    "alpha1": "α = 1 (context only, β = 0)",
     "random": "random clip of the right label",
     "static": "static visemes (one clip per class)",
     "dvm": "DVM parametric, default targets",
@@ -39,7 +40,7 @@ METHODS: dict[str, str] = {
     "floor": "tracker floor (recording re-encoded)",
     "truth_floor": "tracker vs exact lips (demo ground truth)",
 }
-RENDERED_METHODS = ("unitsel", "alpha0", "alpha1", "random", "static")
+RENDERED_METHODS = ("unitsel", "seed", "alpha0", "alpha1", "random", "static")
 """Methods rendered through the same renderer (the others have lip tracks only)."""
 
 

@@ -53,7 +53,7 @@ from benchmarks.measuring import (
     tracker_floor,
     truth_reference,
 )
-from unitsel.select.costs import DEFAULT_ALPHA
+from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BETA
 from unitsel.select.selection import Selection
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -240,9 +240,10 @@ def evaluate_sentence(held: HeldOut, index: int, dataset: Dataset, corpus, synth
     lattice = build_lattice(corpus, utterance)
     rng = np.random.default_rng([seed, index])
     selections: dict[str, Selection] = {
-        "unitsel": lattice.select(alpha=DEFAULT_ALPHA),
-        "alpha0": lattice.select(alpha=0.0),
-        "alpha1": lattice.select(alpha=1.0),
+        "unitsel": lattice.select(alpha=DEFAULT_ALPHA, beta=DEFAULT_BETA),
+        "seed": lattice.select(alpha=DEFAULT_ALPHA, beta=0.0),
+        "alpha0": lattice.select(alpha=0.0, beta=0.0),
+        "alpha1": lattice.select(alpha=1.0, beta=0.0),
         "random": lattice.evaluate(random_clips(lattice, rng)),
         "static": lattice.evaluate(static_clips(lattice, per_class)),
     }
@@ -267,7 +268,11 @@ def evaluate_sentence(held: HeldOut, index: int, dataset: Dataset, corpus, synth
         out["methods"]["truth_floor"] = {"planned": compare_tracks(reference.lips, None,
                                                                    truth_reference(lips,
                                                                                     reference))}
-    reused = {0.0: "alpha0", 1.0: "alpha1", float(DEFAULT_ALPHA): "unitsel"}
+    # the sweep is of alpha with the default beta; alpha0/alpha1 (beta = 0) are reused only
+    # when the default beta is 0 too
+    reused = {float(DEFAULT_ALPHA): "unitsel"}
+    if DEFAULT_BETA == 0:
+        reused.update({0.0: "alpha0", 1.0: "alpha1"})
     for alpha in _sweep_alphas(size):
         if alpha in reused:
             entry = {k: v for k, v in out["methods"][reused[alpha]].items()}
