@@ -153,8 +153,11 @@ def test_total_is_the_sum_of_the_parts_and_matches_the_formulas(corpus):
             assert u.backoff_cost == pytest.approx(
                 weights.backoff_weight * trees.distance(u.label, u.clip_label), abs=1e-9)
             assert u.duration_cost == 0.0  # gamma = 0: the seed's cost
+            # beta·TG, TG itself checked against its formula in test_guide.py
+            assert u.guide_cost == pytest.approx(weights.beta * u.guide_distance, abs=1e-12)
         cost = path_cost(corpus, utterance, list(selection.clips), alpha,
                          weights.backoff_weight, trees, hardness)
+        cost += sum(u.guide_cost for u in selection.units)
         assert selection.total_cost == pytest.approx(cost, abs=1e-5)
 
 
@@ -205,7 +208,7 @@ def test_other_clips_cost_at_least_as_much_as_the_searched_ones(corpus):
         assert evaluated.total_cost >= best.total_cost
         assert evaluated.total_cost == pytest.approx(evaluated.parts_total(), abs=1e-9)
         cost = path_cost(corpus, utterance, clips, 0.5, best.weights.backoff_weight, trees,
-                         hardness)
+                         hardness) + sum(u.guide_cost for u in evaluated.units)
         assert evaluated.total_cost == pytest.approx(cost, abs=1e-5)
         check_runs(corpus, evaluated)
 
@@ -224,7 +227,7 @@ def test_a_clip_of_another_label_pays_the_backoff_term(corpus):
     assert unit.backoff_cost == pytest.approx(evaluated.weights.backoff_weight
                                               * trees.distance("B", "M"))
     cost = path_cost(corpus, utterance, clips, 0.5, evaluated.weights.backoff_weight, trees,
-                     hardness)
+                     hardness) + sum(u.guide_cost for u in evaluated.units)
     assert evaluated.total_cost == pytest.approx(cost, abs=1e-5)
 
 
@@ -276,9 +279,11 @@ def test_a_corpus_sentence_with_its_own_alignment_is_its_own_recording(corpus, a
     # (A clip the build marked unusable, e.g. a lost face, would break the run there.)
     assert corpus.units["usable"][corpus.units_of(recording.id)].all()
     utterance = grid_utterance(IN_CORPUS)
-    selection = select_units(corpus, utterance, alpha=alpha)
-    # The recording's own clips in order: one run, every join natural (SD = 0), and the same
-    # contexts (VD = 0) and durations, so the whole cost is 0.
+    selection = select_units(corpus, utterance, alpha=alpha, beta=0.0)
+    # With the seed's cost (beta = 0): the recording's own clips in order: one run, every join
+    # natural (SD = 0), and the same contexts (VD = 0) and durations, so the whole cost is 0.
+    # (The trajectory guide is an average over similar contexts, so with beta > 0 other clips
+    # can come closer to it than the recording's own: README, "Trajectory guide".)
     assert len(selection.runs) == 1 and selection.n_joins == 0
     assert selection.runs[0].recording_name == IN_CORPUS
     assert list(selection.clips) == list(corpus.units_of(recording.id))

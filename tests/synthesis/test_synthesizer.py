@@ -189,7 +189,7 @@ def test_render_of_a_given_selection_is_what_synthesize_makes(synthesizer):
     from unitsel.select.lattice import select_units
 
     result = synthesizer.synthesize(alignment=alignment(HELD_OUT[1]))
-    other = select_units(synthesizer.corpus, result.utterance, alpha=0.0)
+    other = select_units(synthesizer.corpus, result.utterance, alpha=0.0, beta=0.0)
     again = synthesizer.render(result.utterance, result.selection)
     np.testing.assert_array_equal(again.warp.rows, result.warp.rows)
     for k in (0, 30, 60):

@@ -39,7 +39,8 @@ from unitsel.select.costs import ShapeRanges
 GUIDE_BINS = 8
 """Points across a unit at which the candidates' tracks are averaged."""
 DEFAULT_TAU = 0.1
-"""Temperature of the context weights, in VD units (chosen with beta by the harness)."""
+"""Temperature of the context weights, in VD units: of 0.05, 0.1 and 0.3, the best planned
+lip tracks in the 5-fold cross-validation that chose beta (``benchmarks/tune_guide.py``)."""
 
 
 @dataclass(frozen=True)
