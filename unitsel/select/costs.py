@@ -35,9 +35,10 @@ DEFAULT_GAMMA = 0.0
 # beta = 0 is the seed's cost (DESIGN.md §4, "Trajectory guide"; unitsel.select.guide). Chosen by
 # 5-fold cross-validation over the 286 shared GRID sentences (benchmarks/tune_guide.py; README,
 # "Trajectory guide, 5-fold"): planned lip tracks improve steadily with beta up to 4
-# (r(height) 0.811 -> 0.857, r(width) 0.506 -> 0.637), and on the rendered output, re-measured by an independent
-# dlib meter on 29 of those sentences, beta = 2 is within one paired standard error of beta = 4
-# (the best) with fewer joins (9.0 vs 11.5 a sentence) -- the rule alpha was chosen by.
+# (r(height) 0.811 -> 0.857, r(width) 0.506 -> 0.637), and on the rendered output, re-measured
+# by an independent dlib meter on 29 of those sentences, beta = 2 is within one paired standard
+# error of beta = 4 (the best) with fewer joins (9.0 vs 11.5 a sentence): the rule alpha was
+# chosen by.
 DEFAULT_BETA = 2.0
 # VD lies in [0, 2]; w_b = 0.5 makes the farthest backoff (D = 1) cost a quarter of the worst
 # context mismatch: a backed-off clip is used when it is clearly better, not at any price.
