@@ -422,16 +422,15 @@ def build_lattice(
     pools = {label: candidates.pool(ids, frame) for label, ids in served.items()}
     target_durations = np.array([max(u.duration, frame) for u in utterance.units])
     column_pools = [pools[label] for label in labels]
-    guide = TrajectoryGuide(corpus, tau=guide_tau)
     contexts = tables.utterance_contexts(utterance)
+    visual = [visual_distance(contexts[n], pool.contexts, tables.distance_matrix,
+                              tables.hardness) for n, pool in enumerate(column_pools)]
+    guide = TrajectoryGuide(corpus, tau=guide_tau)
     guide_track = guide.predict(
         [u.start for u in utterance.units], [u.end for u in utterance.units],
-        [pool.ids for pool in column_pools],
-        [visual_distance(contexts[n], pool.contexts, tables.distance_matrix, tables.hardness)
-         for n, pool in enumerate(column_pools)],
-        output_frame_count(utterance.end, fps), fps)
+        [pool.ids for pool in column_pools], visual, output_frame_count(utterance.end, fps), fps)
     lattice, ids, cand_labels = _lattice_of(column_pools, utterance, tables, target_durations,
-                                            guide, guide_track)
+                                            guide, guide_track, visual)
     return SelectionLattice(
         corpus=corpus,
         utterance=utterance,
@@ -455,16 +454,20 @@ def build_lattice(
 def _lattice_of(pools: Sequence[_Pool], utterance: Utterance, tables: CostTables,
                 target_durations: np.ndarray, guide: TrajectoryGuide | None = None,
                 guide_track: GuideTrack | None = None,
+                visual: Sequence[np.ndarray] | None = None,
                 ) -> tuple[Lattice, np.ndarray, np.ndarray]:
     """The lattice of one candidate pool per target unit, with the unit id and label index of
-    every candidate (flattened like the lattice); TG against ``guide_track`` when given."""
+    every candidate (flattened like the lattice); TG against ``guide_track`` when given, VD
+    computed here unless given."""
     contexts = tables.utterance_contexts(utterance)
+    if visual is None:
+        visual = [visual_distance(contexts[n], pool.contexts, tables.distance_matrix,
+                                  tables.hardness) for n, pool in enumerate(pools)]
     columns = []
     for n, (unit, pool) in enumerate(zip(utterance.units, pools, strict=True)):
         target = tables.index(unit.label)
         columns.append(LatticeColumn(
-            visual=visual_distance(contexts[n], pool.contexts, tables.distance_matrix,
-                                   tables.hardness),
+            visual=visual[n],
             h_first=pool.h_first, w_first=pool.w_first, h_last=pool.h_last, w_last=pool.w_last,
             recording=pool.recording, position=pool.position,
             duration=duration_mismatch(pool.durations, float(target_durations[n])),
