@@ -5,6 +5,13 @@ The inputs: a held-out GRID sentence from its own alignment on the small GRID co
 Mandarin sentence on a three-sentence demo corpus (no espeak-ng: its output varies by a few
 samples between runs). The frames are hashed before encoding (x264 is not byte-reproducible).
 
+The demo corpus's recordings are H.264 files, and libx264 has been seen (once, under load) not
+to reproduce its bitstream bit for bit, which moves decoded pixels by a fraction of a grey
+level. So the demo case also records 8×8 grey thumbnails of its frames: when its hash differs,
+every thumbnail must still be within :data:`THUMBNAIL_TOLERANCE` grey levels of the record (a
+real change of the rendering moves them by much more). The GRID case decodes the corpus's real
+MPEG files and is held to the hash alone.
+
 A change that is *meant* to change the output (a new cost term, a rendering fix) rewrites the
 record with ``python tests/test_golden.py --write`` and says so in its commit; a restructuring
 must leave it alone.
@@ -32,14 +39,28 @@ DEMO_TEXTS = ("爸爸妈妈去北京。", "我们看看博物馆", "五月的风
 DEMO_SENTENCE = "妈妈不怕，宝宝吃饭。"
 
 
-def _fingerprint(result) -> dict:
+THUMBNAIL_TOLERANCE = 1.0
+"""Grey levels (0–255) an 8×8 thumbnail of a demo frame may move when its hash differs."""
+
+
+def _fingerprint(result, thumbnails: bool = False) -> dict:
+    import cv2
+
     digest = hashlib.sha256()
+    small = []
     for frame in result.frames():
         digest.update(frame.tobytes())
-    return {"clips": [int(c) for c in result.selection.clips],
-            "labels": [u.label for u in result.selection.units],
-            "n_frames": int(result.n_frames),
-            "frames_sha256": digest.hexdigest()}
+        if thumbnails:
+            grey = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY).astype("float32")
+            small.append([round(float(x), 2) for x in
+                          cv2.resize(grey, (8, 8), interpolation=cv2.INTER_AREA).ravel()])
+    out = {"clips": [int(c) for c in result.selection.clips],
+           "labels": [u.label for u in result.selection.units],
+           "n_frames": int(result.n_frames),
+           "frames_sha256": digest.hexdigest()}
+    if thumbnails:
+        out["thumbnails"] = small
+    return out
 
 
 def grid_fingerprint(corpus_path: Path) -> dict:
@@ -64,7 +85,8 @@ def demo_fingerprint(folder: Path) -> dict:
     with Corpus.open(output) as corpus:
         synthesizer = Synthesizer(corpus)
         try:
-            return _fingerprint(synthesizer.synthesize(text=DEMO_SENTENCE, no_audio=True))
+            return _fingerprint(synthesizer.synthesize(text=DEMO_SENTENCE, no_audio=True),
+                                thumbnails=True)
         finally:
             synthesizer.close()
 
@@ -83,12 +105,17 @@ def test_grid_alignment_selects_and_renders_as_recorded(small_grid_corpus):
 
 
 def test_demo_sentence_selects_and_renders_as_recorded(tmp_path):
+    import numpy as np
+
     got = demo_fingerprint(tmp_path)
     expected = _expected("demo")
     assert got["labels"] == expected["labels"]
     assert got["clips"] == expected["clips"]
     assert got["n_frames"] == expected["n_frames"]
-    assert got["frames_sha256"] == expected["frames_sha256"]
+    if got["frames_sha256"] != expected["frames_sha256"]:  # see the module docstring
+        moved = np.abs(np.array(got["thumbnails"]) - np.array(expected["thumbnails"]))
+        assert moved.max() <= THUMBNAIL_TOLERANCE, (
+            f"demo frames changed: thumbnails moved by up to {moved.max():.2f} grey levels")
 
 
 def _write() -> None:  # pragma: no cover - run by hand
@@ -108,7 +135,9 @@ def _write() -> None:  # pragma: no cover - run by hand
         build_corpus(jobs, "en", root / "CORPUS", show_progress=False)
         record = json.loads(RECORD.read_text(encoding="utf-8")) if RECORD.exists() else {}
         record.update(grid=grid_fingerprint(root / "CORPUS"), demo=demo_fingerprint(root))
-    RECORD.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    lines = [f"  {json.dumps(name)}: {json.dumps(entry, ensure_ascii=False)}"
+             for name, entry in record.items()]  # one line per case
+    RECORD.write_text("{\n" + ",\n".join(lines) + "\n}\n", encoding="utf-8")
     print(f"wrote {RECORD}")
 
 
