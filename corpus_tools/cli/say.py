@@ -1,17 +1,7 @@
 """``unitsel say``: the main job — the built-in demo speaker says a sentence.
 
-The demo corpus (:mod:`corpus_tools.demo_corpus`: the astronaut photo moved by the WB-DVM,
-recorded and indexed through the normal corpus builder) is built on first use into the user
-cache directory and reused afterwards (:mod:`corpus_tools.demo_cache`):
-
-- folder: ``$UNITSEL_CACHE_DIR``, else ``$XDG_CACHE_HOME/unitsel``, else ``~/.cache/unitsel``;
-  the corpus is ``demo-LANG/`` there, its recordings ``demo-LANG.recordings/``, and
-  ``demo-LANG.json`` says which unitsel version built it with which settings;
-- ``$UNITSEL_DEMO_SENTENCES`` sets how many sentences it records (default
-  :data:`corpus_tools.demo_corpus.DEFAULT_SENTENCES`; fewer build faster and cover less);
-- it is rebuilt when unitsel's version changes, when the settings differ, with ``--rebuild``,
-  and when the cached corpus does not open or its arrays do not match its index (a corrupted
-  cache is detected and rebuilt, never used).
+The demo corpus (:mod:`corpus_tools.demo_corpus`) is built on first use into the user cache and
+reused afterwards; where it lives and when it is rebuilt is :mod:`corpus_tools.demo_cache`'s.
 
 The command lives in ``corpus_tools`` because building a corpus is ``corpus_tools``'s job and
 ``unitsel`` never imports ``corpus_tools``; it is registered on the ``unitsel`` command through
@@ -25,11 +15,11 @@ import argparse
 from corpus_tools.demo_cache import ensure_demo_corpus
 from unitsel.cli.cues import add_cue_arguments
 from unitsel.cli.synth import (
+    add_search_weights,
     check_synth_args,
     synthesize_and_save,
     synthesize_from_corpus,
 )
-from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BETA
 
 SAMPLE = "你好，欢迎使用视觉语音合成。"
 
@@ -54,11 +44,7 @@ def add_say_command(subparsers: argparse._SubParsersAction) -> argparse.Argument
     p.add_argument("--no-audio", action="store_true",
                    help="time the units with the duration model; no sound")
     p.add_argument("--rate", type=float, default=1.0, help="speaking-rate factor")
-    p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
-                   help=f"context vs join weight of the search (default {DEFAULT_ALPHA})")
-    p.add_argument("--beta", type=float, default=DEFAULT_BETA,
-                   help="weight of the trajectory-guide term of the search, >= 0 (0: the "
-                   f"seed's cost; default {DEFAULT_BETA})")
+    add_search_weights(p)
     p.add_argument("--rebuild", action="store_true", help="rebuild the cached demo corpus")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_cue_arguments(p)

@@ -97,7 +97,8 @@ def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
 
 
 def _add_select(sub: argparse._SubParsersAction) -> None:
-    from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, DEFAULT_BETA
+    from unitsel.cli.synth import add_search_weights
+    from unitsel.select.costs import DEFAULT_BACKOFF_WEIGHT
 
     p = sub.add_parser(
         "select",
@@ -114,11 +115,7 @@ def _add_select(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--alignment", metavar="FILE", help="read the target units from an alignment")
     p.add_argument("--lang", choices=("zh", "en"), default=None,
                    help="language of the input (default: the corpus's)")
-    p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
-                   help=f"context weight in [0, 1] (default {DEFAULT_ALPHA})")
-    p.add_argument("--beta", type=float, default=DEFAULT_BETA,
-                   help="weight of the trajectory-guide term, >= 0 (0: the seed's cost; "
-                   f"default {DEFAULT_BETA})")
+    add_search_weights(p)
     p.add_argument("--gamma", type=float, default=0.0,
                    help="weight of the duration term, >= 0 (default 0: the seed's cost)")
     p.add_argument("--backoff-weight", type=float, default=DEFAULT_BACKOFF_WEIGHT,

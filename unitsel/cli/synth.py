@@ -17,11 +17,20 @@ from unitsel.cli.cues import add_cue_arguments, write_requested_cues
 from unitsel.errors import UnitselError
 
 
+def add_search_weights(parser: argparse.ArgumentParser) -> None:
+    """Add the search's ``--alpha`` and ``--beta`` (DESIGN.md §4) to a subcommand."""
+    from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BETA
+
+    parser.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
+                        help=f"context weight of the search in [0, 1] (default {DEFAULT_ALPHA})")
+    parser.add_argument("--beta", type=float, default=DEFAULT_BETA,
+                        help="weight of the trajectory-guide term, >= 0 (0: the seed's cost; "
+                        f"default {DEFAULT_BETA})")
+
+
 def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``unitsel synth`` to the ``unitsel`` subcommands; returns its parser."""
     from unitsel.render.composite import BLENDS
-    from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BETA
-
     p = subparsers.add_parser(
         "synth",
         help="make a video of the corpus speaker saying TEXT or an aligned recording",
@@ -63,11 +72,7 @@ def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
                    "stretch of a corpus recording)")
     p.add_argument("--frames", metavar="DIR",
                    help="write PNG frames (and audio.wav) into DIR instead of an mp4")
-    p.add_argument("--alpha", type=float, default=DEFAULT_ALPHA,
-                   help=f"selection context weight in [0, 1] (default {DEFAULT_ALPHA})")
-    p.add_argument("--beta", type=float, default=DEFAULT_BETA,
-                   help="weight of the trajectory-guide term of the search, >= 0 (0: the "
-                   f"seed's cost; default {DEFAULT_BETA})")
+    add_search_weights(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_cue_arguments(p)
     p.set_defaults(run=run)
@@ -169,5 +174,5 @@ def _progress(total: int, quiet: bool):
                 dynamic_ncols=True, disable=None, leave=False)
 
 
-__all__ = ["add_synth_command", "check_synth_args", "run", "synthesize_and_save",
-           "synthesize_from_corpus"]
+__all__ = ["add_search_weights", "add_synth_command", "check_synth_args", "run",
+           "synthesize_and_save", "synthesize_from_corpus"]
