@@ -9,15 +9,15 @@ Writes into the output folder (``-o``, default ``results/``, which git ignores):
 Modes: ``--tiny`` (the test suite's: a 12-recording corpus, 2 held-out sentences, 3 values of
 α, a minimal speed suite), ``--quick`` (a 43-recording corpus, 6 held-out sentences, the whole
 α sweep rendered, a 12-sentence demo corpus, the speed suite on small sets) and the default,
-full mode (every held-out sentence, the corpus of all the others, a 60-sentence demo corpus).
+full mode (GRID by 5-fold cross-validation over all 286 sentences, each fold synthesised from a
+corpus of the other four; a 60-sentence demo corpus).
 Seeds are fixed (``--seed``): two runs give the same selections and planned metrics bit for
 bit; rendered metrics can differ in the third or fourth digit (libx264 does not always encode
 the same frames to the same bitstream within one process; see ``results.md``).
 
 The run recommends a default α (``unitsel.select.costs.DEFAULT_ALPHA``) from the GRID sweep: of the
-α
-whose mean mouth LMD (re-detected on the rendered output) is within one paired standard error
-of the lowest, the one with the fewest joins (:func:`benchmarks.quality.choose_alpha`). It
+α whose mean mouth LMD (re-detected on the rendered output; planned in full mode, where the
+sweep is not rendered) is within one paired standard error of the lowest, the one with the fewest joins (:func:`benchmarks.quality.choose_alpha`). It
 does not edit the source: a person does, pointing to the result.
 """
 
@@ -119,8 +119,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 corpus_path, names = dataset.corpus, dataset.corpus_recordings
                 held = [h.name for h in dataset.held_out]
             else:
-                corpus_path, names, held = (work / "grid_corpus", grid["corpus_recordings"],
-                                            grid["held_out"])
+                corpus_path, names = Path(grid["corpus_path"]), grid["corpus_recordings"]
+                held = [n for n in grid["held_out"] if n not in set(names)]
             results["speed"] = speed.run_speed(mode, corpus_path, names, held, args.data,
                                                args.seed, log)
     results["run"]["seconds"] = time.perf_counter() - start

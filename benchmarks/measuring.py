@@ -22,7 +22,9 @@ Metrics (:mod:`benchmarks.metrics`), per sentence
     of joins above 1); PSNR of the output against its
     background outside the composite mask (mean over frames, after encoding), the share of
     outside pixels that differ before encoding (must be 0), and the share of output frames in
-    which the tracker finds the face.
+    which the tracker finds the face; *r vs planned*: the rendered height and width tracks
+    against the planned ones (what rendering keeps of what was selected; the tracker floor
+    bounds it).
 
 The **tracker floor** (:func:`tracker_floor`): the recording itself encoded by the renderer's
 encoder and measured again, compared with its first measurement.
@@ -194,6 +196,10 @@ def render_and_measure(result, reference: Reference, work: Path, keep: bool = Fa
     out["psnr_outside"] = float(np.mean(psnrs)) if psnrs else math.nan
     out["outside_changed"] = changed / outside if outside else math.nan
     out["face_found"] = float(1.0 - measured.lost.mean())
+    rendered, planned = metrics.common_length(np.asarray(measured.lips, dtype=np.float64),
+                                              np.asarray(result.cues.lips, dtype=np.float64))
+    out["planned_height_r"] = metrics.pearson(rendered[:, 1], planned[:, 1])
+    out["planned_width_r"] = metrics.pearson(rendered[:, 2], planned[:, 2])
     if not keep:
         return Rendered(out)
     return Rendered(out, decoded, measured.lips, measured.image_landmarks)

@@ -4,10 +4,14 @@ Protocol
     A corpus is built without the held-out sentences; each held-out sentence is synthesised
     from its own real alignment and compared, frame by frame, with its real recording.
 
-    - **GRID** (``../shared/data/grid_s1``, English): the held-out set is every 10th sentence
-      in sorted file-name order, starting with the first (``names[::10]``: 29 of 286); the
-      corpus is built from the other 257. ``--quick`` and ``--tiny`` take evenly spaced subsets
-      of both lists (:data:`SIZES`), never a held-out sentence in the corpus.
+    - **GRID** (``../shared/data/grid_s1``, English). Full mode: *k-fold* over all 286
+      sentences (DESIGN.md §8 "Tuning"): sentence ``i`` in sorted file-name order is in fold
+      ``i mod 5``; each fold is synthesised from a corpus of the other four, so every sentence
+      is held out once and figures are mean ± standard error over all of them (the folds of
+      ``benchmarks/tune_guide.py``). ``--quick`` and ``--tiny``: one split, the held-out set
+      every 10th sentence starting with the first (``names[::10]``), the corpus from the
+      others, both lists thinned evenly (:data:`SIZES`); never a held-out sentence in the
+      corpus.
     - **Demo speaker** (Mandarin, full mode and ``--quick``): a script is designed
       (:func:`corpus_tools.design.design_script`, built-in pool, seeded); every sentence whose
       index is 5 modulo 10 is held out and rendered on its own
@@ -86,6 +90,8 @@ class QualitySize:
         Render (and re-detect) every α of the sweep, not only 0, the default and 1.
     demo_sentences : int
         Sentences of the demo speaker's script (0: no demo corpus).
+    folds : int
+        GRID folds (1: the single split of the module docstring).
     """
 
     corpus_clips: int | None
@@ -93,6 +99,7 @@ class QualitySize:
     alphas: tuple[float, ...]
     render_sweep: bool
     demo_sentences: int
+    folds: int = 1
 
 
 ALPHAS = tuple(round(0.1 * k, 1) for k in range(11))
@@ -101,9 +108,11 @@ SIZES = {
                         render_sweep=False, demo_sentences=0),
     "quick": QualitySize(corpus_clips=43, held_out=6, alphas=ALPHAS, render_sweep=True,
                          demo_sentences=12),
-    "full": QualitySize(corpus_clips=None, held_out=None, alphas=ALPHAS, render_sweep=True,
-                        demo_sentences=60),
+    "full": QualitySize(corpus_clips=None, held_out=None, alphas=ALPHAS, render_sweep=False,
+                        demo_sentences=60, folds=5),
 }
+"""Full mode renders the α sweep only for the demo speaker's and the methods' α (286 GRID
+sentences × 11 α would take hours); the GRID α choice then uses the planned LMD."""
 
 def spread(items: Sequence[Any], n: int | None) -> list[Any]:
     """``n`` items evenly spaced over ``items`` (all of them when ``n`` is None or larger)."""
@@ -119,8 +128,14 @@ def grid_names(data: Path = GRID) -> list[str]:
                   if (data / "align" / f"{p.stem}.align").is_file())
 
 
-def grid_split(names: Sequence[str], size: QualitySize) -> tuple[list[str], list[str]]:
-    """``(corpus, held_out)`` names (module docstring); disjoint by construction."""
+def grid_split(names: Sequence[str], size: QualitySize, fold: int = 0
+               ) -> tuple[list[str], list[str]]:
+    """``(corpus, held_out)`` names of one split or fold (module docstring); disjoint by
+    construction."""
+    if size.folds > 1:
+        held = [n for i, n in enumerate(names) if i % size.folds == fold]
+        return ([n for i, n in enumerate(names) if i % size.folds != fold],
+                spread(held, size.held_out))
     held_all = list(names)[::HOLD_OUT_EVERY]
     held_set = set(held_all)
     rest = [n for n in names if n not in held_set]
@@ -163,22 +178,23 @@ def _words(alignment: Path) -> str:
 
 
 def grid_dataset(size: QualitySize, work: Path, workers: int, log: Log,
-                 data: Path = GRID) -> Dataset:
-    """Build the GRID corpus of the split (:func:`grid_split`)."""
+                 data: Path = GRID, fold: int = 0) -> Dataset:
+    """Build the GRID corpus of the split or fold (:func:`grid_split`)."""
     from corpus_tools.build import RecordingJob, build_corpus
 
-    train, held = grid_split(grid_names(data), size)
+    train, held = grid_split(grid_names(data), size, fold)
     jobs = [RecordingJob(data / "video" / f"{n}.mpg", data / "align" / f"{n}.align")
             for n in train]
-    log(f"GRID: building a corpus of {len(jobs)} recordings ({len(held)} held out)")
+    name = "grid_corpus" if size.folds <= 1 else f"grid_corpus_fold{fold}"
+    of_fold = "" if size.folds <= 1 else f" (fold {fold + 1} of {size.folds})"
+    log(f"GRID{of_fold}: building a corpus of {len(jobs)} recordings ({len(held)} held out)")
     clock = time.perf_counter()
-    result = build_corpus(jobs, "en", work / "grid_corpus", workers=workers,
-                          show_progress=False)
+    result = build_corpus(jobs, "en", work / name, workers=workers, show_progress=False)
     notes = [f"{len(result.failures)} corpus recordings failed to index"] if result.failures \
         else []
     return Dataset(
         key="grid", title="GRID speaker 1 (English, real recordings)", language="en",
-        corpus=work / "grid_corpus",
+        corpus=work / name,
         held_out=[HeldOut(n, data / "video" / f"{n}.mpg", data / "align" / f"{n}.align",
                           text=_words(data / "align" / f"{n}.align"))
                   for n in held],
@@ -324,18 +340,16 @@ def summarise(per_sentence: dict[str, dict], path: Sequence[str]) -> dict[str, d
     return {metric: metrics.summary(values) for metric, values in collected.items()}
 
 
-def run_dataset(dataset: Dataset, size: QualitySize, work: Path, seed: int, log: Log,
-                showcase: bool = False) -> dict[str, Any]:
-    """Evaluate every held-out sentence of ``dataset``; per-sentence results and summaries.
-
-    With ``showcase``, the sentence with the median unit-selection LMD is rendered again and
-    its frames and tracks are returned under ``"_showcase"`` (for the contact sheet).
-    """
+def evaluate_dataset(dataset: Dataset, size: QualitySize, work: Path, seed: int, log: Log,
+                     showcase: bool = False) -> dict[str, Any]:
+    """Evaluate every held-out sentence of ``dataset``: ``per_sentence`` results, the corpus
+    ``info`` and, with ``showcase``, the sentence with the median unit-selection LMD rendered
+    again with its frames and tracks (``"showcase"``, for the contact sheet)."""
     from unitsel.corpus import Corpus
     from unitsel.synthesizer import Synthesizer
 
-    clock = time.perf_counter()
     per_sentence: dict[str, dict] = {}
+    showcase_data = None
     with Corpus.open(dataset.corpus) as corpus:
         synthesizer = Synthesizer(corpus)
         try:
@@ -349,7 +363,6 @@ def run_dataset(dataset: Dataset, size: QualitySize, work: Path, seed: int, log:
                 lmd = per_sentence[held.name]["methods"]["unitsel"]["rendered"]["lmd"]
                 log(f"{dataset.key} {index + 1}/{len(dataset.held_out)} {held.name}: "
                     f"LMD {lmd:.3f} ({time.perf_counter() - tick:.1f} s)")
-            showcase_data = None
             if showcase and per_sentence:
                 names = list(per_sentence)
                 lmds = np.array([per_sentence[n]["methods"]["unitsel"]["rendered"]["lmd"]
@@ -365,6 +378,14 @@ def run_dataset(dataset: Dataset, size: QualitySize, work: Path, seed: int, log:
                     "static_clips": {str(k): v for k, v in per_class.items()}}
         finally:
             synthesizer.close()
+    return {"per_sentence": per_sentence, "info": info, "showcase": showcase_data}
+
+
+def dataset_result(datasets: Sequence[Dataset], evaluated: Sequence[dict], size: QualitySize,
+                   seconds: float) -> dict[str, Any]:
+    """The summaries over every held-out sentence of one dataset's split or folds (the first
+    fold names the corpus the speed suite reuses)."""
+    per_sentence = {k: v for e in evaluated for k, v in e["per_sentence"].items()}
     methods = {}
     for method in METHODS:
         entry: dict[str, Any] = {"label": METHODS[method]}
@@ -383,18 +404,41 @@ def run_dataset(dataset: Dataset, size: QualitySize, work: Path, seed: int, log:
             if summary:
                 entry[part] = summary
         sweep.append(entry)
+    first = datasets[0]
     result = {
-        "title": dataset.title, "language": dataset.language, "corpus": info,
-        "corpus_recordings": dataset.corpus_recordings,
-        "held_out": [h.name for h in dataset.held_out],
-        "held_out_texts": {h.name: h.text for h in dataset.held_out if h.text},
-        "notes": dataset.notes, "methods": methods, "sweep": sweep,
-        "per_sentence": per_sentence,
-        "timings": {"build": dataset.build_seconds, "evaluate": time.perf_counter() - clock},
+        "title": first.title, "language": first.language, "corpus": evaluated[0]["info"],
+        "folds": len(datasets), "corpus_path": str(first.corpus),
+        "corpus_recordings": first.corpus_recordings,
+        "held_out": [h.name for d in datasets for h in d.held_out],
+        "held_out_texts": {h.name: h.text for d in datasets for h in d.held_out if h.text},
+        "notes": sorted({note for d in datasets for note in d.notes}), "methods": methods,
+        "sweep": sweep, "per_sentence": per_sentence,
+        "timings": {"build": sum(d.build_seconds for d in datasets), "evaluate": seconds},
     }
-    if showcase_data is not None:
-        result["_showcase"] = showcase_data
+    if evaluated[0]["showcase"] is not None:
+        result["_showcase"] = evaluated[0]["showcase"]
     return result
+
+
+def run_dataset(dataset: Dataset, size: QualitySize, work: Path, seed: int, log: Log,
+                showcase: bool = False) -> dict[str, Any]:
+    """Evaluate every held-out sentence of ``dataset``; per-sentence results and summaries
+    (the showcase under ``"_showcase"``, :func:`evaluate_dataset`)."""
+    clock = time.perf_counter()
+    evaluated = evaluate_dataset(dataset, size, work, seed, log, showcase)
+    return dataset_result([dataset], [evaluated], size, time.perf_counter() - clock)
+
+
+def run_grid(size: QualitySize, work: Path, workers: int, seed: int, log: Log,
+             data: Path = GRID) -> dict[str, Any]:
+    """GRID in every fold of the mode (one split below full mode), summarised together."""
+    clock = time.perf_counter()
+    datasets, evaluated = [], []
+    for fold in range(size.folds):
+        dataset = grid_dataset(size, work, workers, log, data, fold)
+        datasets.append(dataset)
+        evaluated.append(evaluate_dataset(dataset, size, work, seed, log, showcase=fold == 0))
+    return dataset_result(datasets, evaluated, size, time.perf_counter() - clock)
 
 
 CHOICE_METRIC = ("rendered", "lmd")
@@ -455,9 +499,10 @@ def run_quality(mode: str, work: Path, workers: int, seed: int, log: Log,
         "corpus_clips": size.corpus_clips, "held_out": size.held_out,
         "alphas": list(size.alphas), "render_sweep": size.render_sweep,
         "demo_sentences": size.demo_sentences}}
-    grid = grid_dataset(size, work, workers, log, data)
-    results["grid"] = run_dataset(grid, size, work, seed, log, showcase=True)
-    results["grid"]["alpha_choice"] = choose_alpha(results["grid"]["per_sentence"])
+    results["size"]["folds"] = size.folds
+    results["grid"] = run_grid(size, work, workers, seed, log, data)
+    metric = CHOICE_METRIC if size.render_sweep else ("planned", "lmd")
+    results["grid"]["alpha_choice"] = choose_alpha(results["grid"]["per_sentence"], metric)
     if size.demo_sentences:
         demo = demo_dataset(size.demo_sentences, work, workers, seed, log)
         results["demo"] = run_dataset(demo, size, work, seed, log)
@@ -472,10 +517,13 @@ __all__ = [
     "HeldOut",
     "QualitySize",
     "choose_alpha",
+    "dataset_result",
     "demo_dataset",
+    "evaluate_dataset",
     "evaluate_sentence",
     "grid_dataset",
     "grid_split",
     "run_dataset",
+    "run_grid",
     "run_quality",
 ]

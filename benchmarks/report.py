@@ -37,9 +37,12 @@ METRICS: dict[str, tuple[str, int, str]] = {
     "psnr_outside": ("PSNR outside mask (dB)", 1, "high"),
     "outside_changed": ("outside pixels changed", 3, "zero"),
     "face_found": ("face found", 3, "one"),
+    "planned_height_r": ("r vs planned (height)", 2, "high"),
+    "planned_width_r": ("r vs planned (width)", 2, "high"),
 }
-RENDERED_COLUMNS = ("height_rmse", "width_rmse", "height_r", "width_r", "dtw", "lmd", "lmd_px",
-                    "lmd_centred", "join_speed", "joins_fast", "psnr_outside", "face_found")
+RENDERED_COLUMNS = ("height_rmse", "width_rmse", "height_r", "width_r", "planned_height_r",
+                    "planned_width_r", "dtw", "lmd", "lmd_px", "lmd_centred", "join_speed",
+                    "joins_fast", "psnr_outside", "face_found")
 PLANNED_COLUMNS = ("height_rmse", "width_rmse", "height_r", "width_r", "dtw", "lmd",
                    "lmd_centred", "join_speed")
 PLANNED_METHODS = (*RENDERED_METHODS, "dvm", "dvm_corpus", "floor", "truth_floor")
@@ -53,12 +56,13 @@ def _finite(value: Any) -> bool:
 
 
 def cell(summary: dict | None, decimals: int) -> str:
-    """``mean ± std`` of a summary (``—`` when there is none)."""
+    """``mean ± standard error`` of a summary (``—`` when there is none)."""
     if not summary or not _finite(summary.get("mean")):
         return "—"
     text = f"{summary['mean']:.{decimals}f}"
-    if summary.get("n", 0) > 1 and _finite(summary.get("std")):
-        text += f" ± {summary['std']:.{decimals}f}"
+    n = summary.get("n", 0)
+    if n > 1 and _finite(summary.get("std")):
+        text += f" ± {summary['std'] / math.sqrt(n):.{decimals}f}"
     return text
 
 
@@ -98,7 +102,7 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]], left: int = 1) 
 
 def method_table(dataset: dict, part: str, methods: Sequence[str], columns: Sequence[str]
                  ) -> list[str]:
-    """One row per method with mean ± std of each metric over the held-out sentences."""
+    """One row per method with mean ± standard error of each metric over the held-out sentences."""
     header = ["method", *(METRICS[c][0] for c in columns)]
     rows = []
     for method in methods:
@@ -175,7 +179,14 @@ def _dataset_section(key: str, dataset: dict, figures: dict[str, str]) -> list[s
     c = dataset["corpus"]
     held = dataset["held_out"]
     lines = [f"## Quality: {dataset['title']}", ""]
-    if key == "grid":
+    if key == "grid" and dataset.get("folds", 1) > 1:
+        lines.append(
+            f"{dataset['folds']}-fold cross-validation over `grid_s1`: sentence *i* in sorted "
+            f"file-name order is in fold *i* mod {dataset['folds']}, synthesised from a corpus "
+            f"of the other folds ({len(held)} sentences evaluated; the first fold's corpus: "
+            f"{c['recordings']} recordings, {c['frames']} frames, {c['usable_units']} usable "
+            f"unit clips of {c['units']}).")
+    elif key == "grid":
         lines.append(
             f"Held out: every 10th sentence of `grid_s1` in sorted file-name order, starting with "
             f"the first ({len(held)} evaluated here: {', '.join(held)}). Corpus built from "
@@ -193,8 +204,9 @@ def _dataset_section(key: str, dataset: dict, figures: dict[str, str]) -> list[s
             f"exact one, and its row equals the tracker-vs-exact-lips row.")
     if dataset.get("notes"):
         lines.append("Notes: " + "; ".join(dataset["notes"]) + ".")
-    lines += ["", "**Rendered output, face re-detected on the mp4** (mean ± std over the "
-              "held-out sentences; canonical units = inter-ocular distance 1):", ""]
+    lines += ["", "**Rendered output, face re-detected on the mp4** (mean ± standard error "
+              "over the held-out sentences; canonical units = inter-ocular distance 1; r vs "
+              "planned: the rendered track against the planned one):", ""]
     lines += method_table(dataset, "rendered", (*RENDERED_METHODS, "floor"), RENDERED_COLUMNS)
     lines += ["", "**Planned mouth track** (the selection's chosen frames as measured in the "
               "corpus, time-warped and blended at joins; the DVM's lip parameters):", ""]
@@ -293,12 +305,16 @@ def write_readme_section(results: dict, path: Path) -> None:
              "figure is in `results/results.md` after a run.", ""]
     if grid:
         c = grid["corpus"]
-        lines += [f"**GRID speaker 1**, {len(grid['held_out'])} held-out sentences (every 10th "
-                  f"file in sorted order), corpus of {c['recordings']} other recordings; "
-                  "mouth landmarks re-detected on the rendered mp4, mean ± std over "
+        folds = grid.get("folds", 1)
+        split = (f"{folds}-fold cross-validation (each sentence synthesised from a corpus of "
+                 f"the other folds, about {c['recordings']} recordings)" if folds > 1 else
+                 f"every 10th file in sorted order held out, corpus of {c['recordings']} other "
+                 "recordings")
+        lines += [f"**GRID speaker 1**, {len(grid['held_out'])} held-out sentences ({split}); "
+                  "mouth landmarks re-detected on the rendered mp4, mean ± standard error over "
                   "sentences:", ""]
-        columns = ("lmd", "lmd_px", "lmd_centred", "height_rmse", "height_r", "dtw",
-                   "join_speed", "face_found")
+        columns = ("height_r", "width_r", "planned_height_r", "lmd", "lmd_centred",
+                   "height_rmse", "dtw", "join_speed", "face_found")
         lines += method_table(grid, "rendered", (*RENDERED_METHODS, "floor"), columns)
         lines += ["", "Lip tracks only (the DVM renders another face on GRID):", ""]
         lines += method_table(grid, "planned", ("unitsel", "dvm", "dvm_corpus", "floor"),

@@ -70,11 +70,15 @@ from unitsel.render.frames import FrameRenderer
 from unitsel.render.morph import MorphMesh, blend_shapes
 from unitsel.render.timewarp import TimeWarp, time_warp
 from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, DEFAULT_BETA, CostWeights
+from unitsel.select.hardness import Hardness, corpus_hardness
 from unitsel.select.lattice import corpus_fps, select_units
 from unitsel.select.selection import Selection
 from unitsel.synthesis.inputs import read_inputs
 from unitsel.synthesis.result import VideoResult
 from unitsel.text.utterance import Utterance
+
+DEFAULT_JOIN_HARDNESS = 0.5
+"""Hardness assumed for a target label the corpus's statistics do not list (join windows)."""
 
 # --- the result ----------------------------------------------------------------------------------
 
@@ -157,6 +161,10 @@ class Synthesizer:
         Length of the default background stretch.
     geometry : PatchGeometry
         The corpus's patch geometry (read from the corpus; rarely given).
+    lean_joins : bool
+        Share each join's morph window between its two units by their softness, so a hard
+        unit (a bilabial closure, a rounded vowel) keeps its frames
+        (:func:`unitsel.render.timewarp.join_windows`); False: symmetric windows.
     """
 
     def __init__(
@@ -175,6 +183,7 @@ class Synthesizer:
         colour_match: bool = True,
         background_seconds: float = BACKGROUND_SECONDS,
         geometry: PatchGeometry | None = None,
+        lean_joins: bool = True,
     ):
         if isinstance(corpus, (str, Path)):
             from unitsel.corpus import Corpus
@@ -197,6 +206,7 @@ class Synthesizer:
         if prune_to is not None and prune_to < 1:
             raise UnitselError(f"prune_to must be at least 1 (or None), got {prune_to}")
         self.morph_frames = morph_frames
+        self.lean_joins = lean_joins
         self.blend = blend
         self.background = None if background is None else Path(background)
         self.alpha, self.gamma, self.backoff_weight = alpha, gamma, backoff_weight
@@ -208,6 +218,7 @@ class Synthesizer:
         self.compositor = Compositor(self.geometry, blend, colour_match)
         self._background: BackgroundTrack | None = None
         self._stretch: BackgroundStretch | None = None
+        self._hardness: Hardness | None = None
 
     @staticmethod
     def _corpus_geometry(corpus) -> PatchGeometry:
@@ -332,7 +343,15 @@ class Synthesizer:
             ends=np.array([u.end for u in utterance.units]),
             clips=ClipTimes.from_corpus(self.corpus, selection.clips),
             run_of_unit=np.array([u.run for u in selection.units]),
-            n_frames=n_frames, fps=self.fps, morph_frames=self.morph_frames)
+            n_frames=n_frames, fps=self.fps, morph_frames=self.morph_frames,
+            hardness=self._unit_hardness(selection) if self.lean_joins else None)
+
+    def _unit_hardness(self, selection: Selection) -> np.ndarray:
+        """Hardness of each target unit (the corpus's, DESIGN.md §4) for the join windows."""
+        if self._hardness is None:
+            self._hardness = corpus_hardness(self.corpus)
+        return np.array([self._hardness.get(u.label, DEFAULT_JOIN_HARDNESS)
+                         for u in selection.units])
 
     def _mouth_track(self, utterance: Utterance, warp: TimeWarp) -> MouthTrack:
         landmarks = self.corpus.landmarks

@@ -50,14 +50,21 @@ def lattice(corpus):
     return build_lattice(corpus, read_alignment(GRID / "align" / f"{HELD_OUT}.align", "en"))
 
 
-def test_grid_split_holds_out_every_tenth_sentence():
+def test_grid_split_holds_out_every_tenth_sentence_and_full_mode_every_sentence_once():
     names = quality.grid_names()
-    for mode in ("tiny", "quick", "full"):
+    for mode in ("tiny", "quick"):
         train, held = quality.grid_split(names, quality.SIZES[mode])
         assert not set(train) & set(held)
         assert set(held) <= set(names[::10])
-    train, held = quality.grid_split(names, quality.SIZES["full"])
-    assert held == names[::10] and len(train) + len(held) == len(names)
+    full = quality.SIZES["full"]
+    assert full.folds == 5
+    held_out = []
+    for fold in range(full.folds):
+        train, held = quality.grid_split(names, full, fold)
+        assert not set(train) & set(held) and len(train) + len(held) == len(names)
+        assert held == names[fold::full.folds]
+        held_out += held
+    assert sorted(held_out) == names  # every sentence held out exactly once
 
 
 def test_random_clips_have_the_right_label_and_follow_the_seed(lattice, corpus):

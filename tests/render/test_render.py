@@ -137,6 +137,42 @@ def test_short_runs_between_joins_still_sum_to_one():
     assert (warp.weights >= 0).all() and warp.rows.shape[1] <= 4
 
 
+def run_weights(warp, run: int) -> np.ndarray:
+    return np.array([warp.weights[k][warp.runs[k] == run].sum() for k in range(warp.n_frames)])
+
+
+def test_a_short_run_between_joins_shows_a_frame_unblended():
+    from unitsel.render.timewarp import time_warp
+
+    # a 2-frame closure between two long runs: the symmetric 2-frame windows of both joins
+    # would overlap it entirely (peak weight 1/2); it keeps one frame at full weight
+    starts, ends = [0.0, 0.4, 0.48], [0.4, 0.48, 1.2]
+    clips = clip_times([0, 100, 200], [10, 2, 18], [0.0, 3.0, 6.0])
+    warp = time_warp(starts, ends, clips, [0, 1, 2], 30, 25, morph_frames=2)
+    np.testing.assert_allclose(warp.weights.sum(axis=1), 1.0)
+    closure = run_weights(warp, 1)
+    assert closure.max() == pytest.approx(1.0)
+    assert (closure > 0).sum() >= 4  # still morphed into and out of, in its neighbours' frames
+
+
+def test_join_windows_lean_into_the_softer_unit():
+    from unitsel.render.timewarp import join_windows, time_warp
+
+    before, after = join_windows(np.array([0.0, 10.0]), 30, 2, np.array([0.8]), np.array([0.2]))
+    np.testing.assert_allclose([before[0], after[0]], [3.2, 0.8])  # 2m shared 0.8 : 0.2
+    equal = join_windows(np.array([0.0, 10.0]), 30, 2, np.array([0.5]), np.array([0.5]))
+    np.testing.assert_allclose(np.ravel(equal), [2.0, 2.0])
+    starts, ends = [0.0, 0.4], [0.4, 1.2]
+    clips = clip_times([0, 100], [10, 20], [0.0, 3.0])
+    soft_then_hard = time_warp(starts, ends, clips, [0, 1], 30, 25, morph_frames=2,
+                               hardness=np.array([0.1, 0.9]))
+    symmetric = time_warp(starts, ends, clips, [0, 1], 30, 25, morph_frames=2)
+    hard = run_weights(soft_then_hard, 1)
+    assert (hard[10:] == 1.0).all()  # the hard unit's own frames are not dissolved
+    assert run_weights(symmetric, 1)[10] < 1.0 and hard[7] > 0  # the morph moved ahead
+    np.testing.assert_allclose(soft_then_hard.weights.sum(axis=1), 1.0)
+
+
 # --- morph -------------------------------------------------------------------------------------
 
 

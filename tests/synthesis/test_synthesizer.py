@@ -133,6 +133,34 @@ def test_face_found_in_every_frame_and_inner_lip_follows_the_selection(rendered,
 
 
 @pytest.mark.parametrize("name", HELD_OUT)
+def test_every_bilabial_closes_to_the_recordings_rest_level(rendered, name):
+    """Issue #12: at every b/p/m of the rendered mp4 the re-detected inner-lip height comes
+    down to within 0.03 of the real recording's rest level (median over its silent frames):
+    the join morph does not dissolve a closure away."""
+    result, path = rendered[name]
+    times = (np.arange(result.n_frames) + 0.5) / result.fps
+    units = result.utterance.units
+
+    def frames_of(unit, pad: float = 0.0) -> np.ndarray:
+        return (times >= unit.start - pad) & (times < unit.end + pad)
+
+    real_frames = [rgb for _, rgb in iter_frames(media(name))]
+    real_height = lip_measurements(redetect(real_frames)[0])[:, 1]
+    silent = np.zeros(len(times), dtype=bool)
+    for unit in units:
+        if unit.label == "sil":
+            silent |= frames_of(unit)
+    rest = float(np.median(real_height[silent[:len(real_height)]]))
+    frames, _fps, _audio = decoded(path)
+    height = lip_measurements(redetect(frames)[0])[:, 1]
+    bilabials = [u for u in units if u.label in ("B", "P", "M")]
+    assert bilabials
+    for unit in bilabials:
+        lowest = float(height[frames_of(unit, 1.0 / result.fps)[:len(height)]].min())
+        assert lowest - rest <= 0.03, (unit.label, unit.start, lowest, rest)
+
+
+@pytest.mark.parametrize("name", HELD_OUT)
 def test_outside_the_mouth_mask_the_video_is_the_background(rendered, name):
     result, path = rendered[name]
     frames, _fps, _audio = decoded(path)
@@ -166,7 +194,9 @@ def test_joins_are_no_faster_than_the_recordings_with_the_morph_only(corpus, syn
     hard.close()
     assert speeds["morph"].max() <= p95, (speeds["morph"] / p95).round(2)
     assert speeds["cut"].max() > p95, (speeds["cut"] / p95).round(2)
-    assert speeds["cut"].mean() > 1.4 * speeds["morph"].mean()
+    # (windows shrink beside runs shorter than the window and lean into the softer unit, so
+    # the morph slows the joins by a little less than a symmetric window would)
+    assert speeds["cut"].mean() > 1.25 * speeds["morph"].mean()
 
 
 def test_mouth_track_matches_the_frames(rendered, corpus):

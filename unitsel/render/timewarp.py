@@ -8,13 +8,27 @@ Runs and the join morph weights
     A *run* is a maximal stretch of target units whose clips follow each other in one
     recording (:class:`unitsel.select.selection.Run`): within a run the frames play as recorded and
     nothing is morphed. At a join — the start ``b`` (in frames, ``start * fps``) of every run
-    but the first — the renderer cross-fades from the previous run to the next over
-    ``2 * morph_frames`` frames, ``morph_frames`` on each side: frame ``k`` gives the new run
-    the weight ``ramp(k + 0.5 - b)`` with ``ramp(x) = clip((x + m) / (2 m), 0, 1)`` (a step at
-    ``x = 0`` when ``m = 0``). Run ``R`` thus weighs ``ramp(k + 0.5 - b_R) - ramp(k + 0.5 -
-    b_{R+1})``: the weights of a frame sum to one, and a run shorter than the window simply
-    never reaches full weight. Outside its own frames a run holds its first or last frame (the
-    morph moves the mouth from one clip's shape to the other's, DESIGN.md §5.2).
+    but the first — the renderer cross-fades from the previous run to the next over a window of
+    ``before`` frames ahead of ``b`` and ``after`` frames behind it: frame ``k`` gives the new
+    run the weight ``ramp(k + 0.5 - b)`` with ``ramp(x) = clip((x + before) / (before +
+    after), 0, 1)`` (a step at ``x = 0`` when the window is empty). Run ``R`` thus weighs
+    ``ramp_R(k + 0.5 - b_R) - ramp_{R+1}(k + 0.5 - b_{R+1})``: the weights of a frame sum to
+    one. Outside its own frames a run holds its first or last frame (the morph moves the mouth
+    from one clip's shape to the other's, DESIGN.md §5.2).
+
+The join windows (:func:`join_windows`) keep what was selected (issue #12: "a short hard unit is
+not cross-dissolved away"):
+
+- a window of ``2 * morph_frames`` frames is shared between the two sides in proportion to their
+  *softness* ``1 - H`` (hardness of the target unit on each side, DESIGN.md §4), so the morph
+  happens in the unit that dictates the mouth least and a bilabial closure or a rounded vowel
+  keeps its own frames (equal hardness: ``morph_frames`` on each side, the seed's symmetric
+  cross-fade);
+- the parts of the two windows inside one run leave a stretch of it that no window reaches:
+  ``H`` frames, the hardness of its hardest unit (one frame when no hardness is given), so a
+  short closure keeps its frames at full weight while a short soft run may be blended through;
+  what a short run cannot take moves to the other side of the join where that has room, so
+  the join stays as slow as the window allows.
 """
 
 from __future__ import annotations
@@ -30,12 +44,80 @@ MAX_LAYERS = 4
 inside a morph window; the lightest are dropped and the rest renormalised)."""
 
 
-def join_ramp(x: np.ndarray, morph_frames: float) -> np.ndarray:
-    """Weight of the run that starts at ``x = 0`` (frames; module docstring)."""
+def join_ramp(x: np.ndarray, before: float, after: float | None = None) -> np.ndarray:
+    """Weight of the run that starts at ``x = 0`` (frames) for a join window of ``before``
+    frames ahead of it and ``after`` behind it (``after`` defaults to ``before``; module
+    docstring)."""
     x = np.asarray(x, dtype=np.float64)
-    if morph_frames <= 0:
+    after = before if after is None else after
+    if before + after <= 0:
         return (x >= 0).astype(np.float64)
-    return np.clip((x + morph_frames) / (2.0 * morph_frames), 0.0, 1.0)
+    return np.clip((x + before) / (before + after), 0.0, 1.0)
+
+
+def join_windows(boundaries: np.ndarray, n_frames: int, morph_frames: float,
+                 softness_before: np.ndarray | None = None,
+                 softness_after: np.ndarray | None = None,
+                 keep: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Frames ``before`` and ``after`` each join over which it is morphed (module docstring).
+
+    Parameters
+    ----------
+    boundaries : ndarray, shape (J + 1,)
+        Start of every run in frames (the first run's start is not a join).
+    n_frames : int
+        Output frames (the last run ends there).
+    morph_frames : float
+        Half the window of a join between two equally hard units.
+    softness_before, softness_after : ndarray, shape (J,), optional
+        ``1 - H`` of the target unit just before and just after each join (default: equal).
+    keep : ndarray, shape (J + 1,), optional
+        Frames of each run no window may reach into (default 1: every run shows a frame at
+        full weight).
+
+    Returns
+    -------
+    before, after : ndarray, shape (J,)
+    """
+    boundaries = np.asarray(boundaries, dtype=np.float64)
+    n_joins = len(boundaries) - 1
+    if n_joins <= 0 or morph_frames <= 0:
+        return np.zeros(max(n_joins, 0)), np.zeros(max(n_joins, 0))
+    ahead = np.ones(n_joins) if softness_before is None else np.clip(softness_before, 0, 1)
+    behind = np.ones(n_joins) if softness_after is None else np.clip(softness_after, 0, 1)
+    total = ahead + behind
+    share = np.where(total > 1e-9, ahead / np.where(total > 1e-9, total, 1.0), 0.5)
+    before = 2.0 * morph_frames * share
+    after = 2.0 * morph_frames - before
+    # every run keeps at least one frame at full weight: the window parts inside run r (after
+    # its own join, before the next one) fit in its length less one frame
+    edges = np.r_[boundaries, float(n_frames)]
+    lengths = np.diff(edges)  # run r spans boundaries[r] .. boundaries[r+1]
+    kept = np.ones(n_joins + 1) if keep is None else np.asarray(keep, dtype=np.float64)
+    for r, length in enumerate(lengths):
+        room = max(0.0, length - kept[r])
+        inside_after = after[r - 1] if r > 0 else 0.0
+        inside_before = before[r] if r < n_joins else 0.0
+        used = inside_after + inside_before
+        if used > room:
+            scale = room / used
+            if r > 0:
+                after[r - 1] *= scale
+            if r < n_joins:
+                before[r] *= scale
+
+    def room(r: int) -> float:
+        inside = (after[r - 1] if r > 0 else 0.0) + (before[r] if r < n_joins else 0.0)
+        return max(0.0, lengths[r] - kept[r] - inside)
+
+    # what a short run could not take moves to the other side of the join, where there is room
+    for j in range(n_joins):
+        deficit = 2.0 * morph_frames - before[j] - after[j]
+        if deficit > 1e-9:
+            extra = min(deficit, room(j))
+            before[j] += extra
+            after[j] += min(deficit - extra, room(j + 1))
+    return before, after
 
 
 @dataclass(frozen=True)
@@ -83,6 +165,7 @@ def time_warp(
     n_frames: int,
     fps: float,
     morph_frames: float = 2,
+    hardness: np.ndarray | None = None,
 ) -> TimeWarp:
     """Map every output frame to corpus frames (module docstring).
 
@@ -100,7 +183,11 @@ def time_warp(
     fps : float
         Output frame rate.
     morph_frames : float
-        Frames on each side of a join over which the runs cross-fade (0: hard cuts).
+        Frames on each side of a join over which the runs cross-fade (0: hard cuts); shared
+        unequally by :func:`join_windows` when ``hardness`` is given.
+    hardness : ndarray, shape (N,), optional
+        Hardness of each target unit (DESIGN.md §4): the morph window of a join leans into the
+        softer side. Default: every join symmetric.
 
     Returns
     -------
@@ -119,25 +206,34 @@ def time_warp(
     run_stops = np.r_[run_starts[1:], len(starts)]
     boundaries = starts[run_starts] * fps  # b_R in frames
     own_unit = units_of_frames(times, starts)
+    if hardness is None:
+        soft_before = soft_after = keep = None
+    else:
+        hardness = np.asarray(hardness, dtype=np.float64)
+        softness = 1.0 - hardness
+        soft_before, soft_after = softness[run_starts[1:] - 1], softness[run_starts[1:]]
+        keep = np.maximum.reduceat(hardness, run_starts)  # a run's hardest unit
+    before, after = join_windows(boundaries, n_frames, morph_frames, soft_before, soft_after,
+                                 keep)
 
     rows = np.full((n_frames, MAX_LAYERS), -1, dtype=np.int64)
     weights = np.zeros((n_frames, MAX_LAYERS))
     runs = np.full((n_frames, MAX_LAYERS), -1, dtype=np.int64)
     filled = np.zeros(n_frames, dtype=np.int64)
-    margin = morph_frames if morph_frames > 0 else 0.0
     n_runs = len(run_starts)
     for r in range(n_runs):
-        lo = -np.inf if r == 0 else boundaries[r] - margin
-        hi = np.inf if r == n_runs - 1 else boundaries[r + 1] + margin
+        lo = -np.inf if r == 0 else boundaries[r] - before[r - 1]
+        hi = np.inf if r == n_runs - 1 else boundaries[r + 1] + after[r]
         # frames whose centre lies in (lo, hi): the only ones where run r can weigh anything
         first = 0 if r == 0 else max(0, int(np.floor(lo - 0.5)))
         last = n_frames if r == n_runs - 1 else min(n_frames, int(np.ceil(hi - 0.5)) + 1)
         if first >= last:
             continue
         k = np.arange(first, last)
-        rise = np.ones(len(k)) if r == 0 else join_ramp(centres[k] - boundaries[r], margin)
-        fall = (np.zeros(len(k)) if r == n_runs - 1
-                else join_ramp(centres[k] - boundaries[r + 1], margin))
+        rise = (np.ones(len(k)) if r == 0 else
+                join_ramp(centres[k] - boundaries[r], before[r - 1], after[r - 1]))
+        fall = (np.zeros(len(k)) if r == n_runs - 1 else
+                join_ramp(centres[k] - boundaries[r + 1], before[r], after[r]))
         w = rise - fall
         keep = w > 1e-9
         if not keep.any():
@@ -169,4 +265,4 @@ def time_warp(
                     join_frames=joins.astype(np.int64))
 
 
-__all__ = ["MAX_LAYERS", "TimeWarp", "join_ramp", "time_warp"]
+__all__ = ["MAX_LAYERS", "TimeWarp", "join_ramp", "join_windows", "time_warp"]
