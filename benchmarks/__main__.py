@@ -15,10 +15,11 @@ Seeds are fixed (``--seed``): two runs give the same selections and planned metr
 bit; rendered metrics can differ in the third or fourth digit (libx264 does not always encode
 the same frames to the same bitstream within one process; see ``results.md``).
 
-The run recommends a default α (``unitsel.select.costs.DEFAULT_ALPHA``) from the GRID sweep: of the
-α whose mean mouth LMD (re-detected on the rendered output; planned in full mode, where the
-sweep is not rendered) is within one paired standard error of the lowest, the one with the fewest joins (:func:`benchmarks.quality.choose_alpha`). It
-does not edit the source: a person does, pointing to the result.
+The run recommends a default α (``unitsel.select.costs.DEFAULT_ALPHA``) from the GRID sweep:
+of the α whose mean mouth LMD (re-detected on the rendered output; planned in full mode, where
+the sweep is not rendered) is within one paired standard error of the lowest, the one with the
+fewest joins (:func:`benchmarks.quality.choose_alpha`). It does not edit the source: a person
+does, pointing to the result.
 """
 
 from __future__ import annotations

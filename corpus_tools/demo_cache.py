@@ -26,14 +26,12 @@ from corpus_tools.demo_corpus import DEFAULT_SENTENCES, build_demo_corpus, speec
 from unitsel import __version__
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
+from unitsel.files import user_cache_dir
 
 
 def cache_dir() -> Path:
-    """Where the demo corpus is cached (module docstring)."""
-    if os.environ.get("UNITSEL_CACHE_DIR"):
-        return Path(os.environ["UNITSEL_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "unitsel"
+    """Where the demo corpus is cached (module docstring; :func:`unitsel.files.user_cache_dir`)."""
+    return user_cache_dir()
 
 
 def _settings(language: str) -> dict:

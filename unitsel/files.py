@@ -42,3 +42,12 @@ def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def user_cache_dir() -> Path:
+    """The user cache folder of unitsel (the demo corpus, the pronunciation table):
+    ``$UNITSEL_CACHE_DIR``, else ``$XDG_CACHE_HOME/unitsel``, else ``~/.cache/unitsel``."""
+    if os.environ.get("UNITSEL_CACHE_DIR"):
+        return Path(os.environ["UNITSEL_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "unitsel"
