@@ -5,8 +5,19 @@ measure the video (``corpus_tools.measure.measure_recording``: face track, canon
 lips, patches), check that the alignment fits the video, turn every aligned unit into a clip and
 write it all with :class:`unitsel.corpus.CorpusWriter`. With several workers the recordings are
 measured in worker processes while the main process writes, in input order (so the same inputs
-always give the same unit ids). A recording that fails is reported and skipped; the others are
-still indexed. Statistics (``corpus_tools.stats``) are computed over the whole corpus at the end.
+always give the same unit ids). Statistics (``corpus_tools.stats``) are computed over the whole
+corpus at the end.
+
+A recording that fails
+    fails the build (:class:`BuildError`): every recording is still read (alignments first,
+    before any video is decoded; then measured), so the error lists all that failed, but no
+    corpus is written under the final name and an existing corpus there stays as it was.
+    One failure gives one line naming the recording and the reason.
+
+Workers
+    die with the build: each watches its parent's PID and exits when the parent is gone (even
+    after ``kill -9``), so no orphan keeps measuring; the temporary corpus folder of a killed
+    build is removed by the next build (``unitsel.corpus.writer.recover_interrupted``).
 
 Frame-centre rule
     Frame ``k`` (presentation time ``t_k``) shows the instant ``t_k + 0.5 / fps``, the centre of
@@ -25,6 +36,7 @@ from __future__ import annotations
 
 import math
 import os
+import sqlite3
 import sys
 import time
 from collections import deque
@@ -39,6 +51,7 @@ import numpy as np
 from corpus_tools.recording import RecordingTrack
 from unitsel.corpus import CorpusWriter, UnitClip
 from unitsel.errors import AlignmentError, UnitselError
+from unitsel.files import describe_os_error
 from unitsel.text.utterance import Utterance
 
 #: Media file endings the folder form of ``build`` treats as recordings.
@@ -76,6 +89,22 @@ class BuildFailure:
         if reason.startswith(f"{self.recording}: "):  # the reason already names it
             reason = reason[len(self.recording) + 2:]
         return f"{self.recording}: {reason}"
+
+
+class BuildError(UnitselError):
+    """Recordings that could not be indexed (``failures``); nothing was written."""
+
+    def __init__(self, failures: Sequence[BuildFailure], total: int, output: Path):
+        self.failures = list(failures)
+        unchanged = f" ({output} is unchanged)" if output.exists() else ""
+        if len(self.failures) == 1:
+            message = f"{self.failures[0]}; nothing was written{unchanged}"
+        else:
+            listing = "\n  ".join(str(f) for f in self.failures)
+            message = (f"{len(self.failures)} of {total} recordings could not be indexed, so "
+                       f"nothing was written{unchanged}; the first: {self.failures[0]}\n"
+                       f"  {listing}")
+        super().__init__(message)
 
 
 @dataclass
@@ -201,12 +230,30 @@ def read_recording_alignment(job: RecordingJob, language: str) -> Utterance:
 # --- measuring (in this process or a worker) ------------------------------------------------
 
 _worker_slot = 0
+#: Seconds between a worker's looks at its parent.
+PARENT_POLL = 0.25
 
 
-def _init_worker(slots, lock) -> None:
-    """Worker initializer: one OpenCV thread (the workers already fill the cores), a
-    progress-bar row, tqdm's shared lock, and the face models loaded before the first job."""
+def watch_parent(parent: int, poll: float = PARENT_POLL) -> None:
+    """Exit this process as soon as ``parent`` is no longer its parent (the build was killed,
+    even by ``kill -9``, and this process was handed to init): a daemon thread that polls
+    ``os.getppid()``, portable to every POSIX system (no ``prctl``)."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
+def _init_worker(slots, lock, parent: int) -> None:
+    """Worker initializer: die with the parent, one OpenCV thread (the workers already fill
+    the cores), a progress-bar row, tqdm's shared lock, and the face models loaded before the
+    first job."""
     global _worker_slot
+    watch_parent(parent)
     import cv2
 
     from unitsel.face.tracker import load_face_models
@@ -288,7 +335,7 @@ def _measure_in_order(videos: Sequence[Path], workers: int, show_progress: bool
         lock = context.RLock()
         tqdm.set_lock(lock)
     with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker,
-                             initargs=(slots, lock)) as pool:
+                             initargs=(slots, lock, os.getpid())) as pool:
         pending: deque[Future] = deque()
         queue = iter(videos)
         window = 2 * workers  # measured tracks wait in memory at most this many at a time
@@ -346,16 +393,16 @@ def build_corpus(
     Returns
     -------
     BuildResult
-        Counts and the failures; the corpus is written if at least one recording was indexed
-        (or, with ``append``, kept as it was when none was).
+        Counts (``failures`` is empty: a build with a failure raises).
 
     Raises
     ------
+    BuildError
+        When any recording could not be indexed (the message names each and why); nothing is
+        written and an existing corpus at ``output`` is left as it was.
     UnitselError
-        When nothing could be indexed (the message lists why for each recording), or the
-        output cannot be written.
+        When the output cannot be written (permissions, a full disk, a file-size limit).
     """
-    from corpus_tools import stats
     from unitsel.text import get_language
 
     output = Path(output)
@@ -381,9 +428,35 @@ def build_corpus(
             result.failures.append(BuildFailure(job.name, str(error)))
         except (KeyError, ValueError) as error:  # a reader's label check without its own error
             result.failures.append(BuildFailure(job.name, f"{job.alignment}: {error}"))
-    if not ready:
-        raise UnitselError(_nothing_indexed(result.failures))
+    total = len(jobs) + len(failures)
+    if result.failures:  # before any video is decoded
+        raise BuildError(_in_order(result.failures, jobs), total, output)
+    try:
+        _write(result, ready, jobs, language, output, workers, append, show_progress, log)
+    except sqlite3.OperationalError as error:  # "database or disk is full"
+        raise UnitselError(f"{output}: writing the corpus failed ({error}); nothing was "
+                           "written") from None
+    except OSError as error:
+        raise UnitselError(f"{output}: writing the corpus failed: {describe_os_error(error)}; "
+                           "nothing was written") from None
+    timings["total"] = time.perf_counter() - clock
+    return result
 
+
+def _in_order(failures: Sequence[BuildFailure], jobs: Sequence[RecordingJob]
+              ) -> list[BuildFailure]:
+    order = {job.name: k for k, job in enumerate(jobs)}
+    return sorted(failures, key=lambda f: order.get(f.recording, -1))
+
+
+def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
+           jobs: Sequence[RecordingJob], language: str, output: Path, workers: int,
+           append: bool, show_progress: bool, log: Callable[[str], None]) -> None:
+    """Measure and write the ``ready`` jobs, compute the statistics and commit; raise
+    :class:`BuildError` (nothing committed) when a recording fails."""
+    from corpus_tools import stats
+
+    timings = result.timings
     shape, geometry = _patch_geometry()
     with CorpusWriter(output, language, shape, geometry, append=append) as writer:
         result.notes.extend(writer.notes)
@@ -408,6 +481,8 @@ def build_corpus(
             if status != "ok":
                 result.failures.append(BuildFailure(job.name, str(value)))
                 continue
+            if result.failures:  # measured only to list every failure: nothing is kept
+                continue
             track: RecordingTrack = value  # type: ignore[assignment]
             try:
                 _check_track(track, job)
@@ -430,10 +505,8 @@ def build_corpus(
         next(measured, None)  # let the generator shut its worker pool down
         if overall is not None:
             overall.close()
-        order = {job.name: k for k, job in enumerate(jobs)}
-        result.failures.sort(key=lambda f: order.get(f.recording, -1))  # input order
-        if result.recordings == 0:
-            raise UnitselError(_nothing_indexed(result.failures))
+        if result.failures:
+            raise BuildError(_in_order(result.failures, jobs), len(jobs), output)
         tick = time.perf_counter()
         partial = writer.open_partial()
         try:
@@ -442,8 +515,6 @@ def build_corpus(
             partial.close()
         timings["stats"] = time.perf_counter() - tick
         writer.commit()
-    timings["total"] = time.perf_counter() - clock
-    return result
 
 
 def _absolute_paths(track: RecordingTrack) -> None:
@@ -459,11 +530,6 @@ def _check_track(track: RecordingTrack, job: RecordingJob) -> None:
     if bool(np.all(track.lost)):
         raise UnitselError(f"{job.video}: no face found in any of its {track.n_frames} frames; "
                            "the recording must show the speaker's face")
-
-
-def _nothing_indexed(failures: Sequence[BuildFailure]) -> str:
-    lines = "\n  ".join(str(f) for f in failures)
-    return f"no recording could be indexed:\n  {lines}"
 
 
 # --- pairing recordings with alignments -----------------------------------------------------
@@ -522,6 +588,7 @@ def default_workers() -> int:
 __all__ = [
     "ALIGNMENT_SUFFIXES",
     "VIDEO_SUFFIXES",
+    "BuildError",
     "BuildFailure",
     "BuildResult",
     "RecordingJob",
@@ -533,4 +600,5 @@ __all__ = [
     "pair_folder",
     "read_recording_alignment",
     "unit_clips",
+    "watch_parent",
 ]

@@ -7,6 +7,26 @@ with status 2; they never show a traceback for these.
 
 from __future__ import annotations
 
+#: Longest culprit (a word, a label, a span of text) quoted whole in a message.
+MAX_QUOTED = 60
+
+
+def shorten(text: str, limit: int = MAX_QUOTED) -> str:
+    """``text``, cut in the middle with ``…`` when longer than ``limit`` characters (with the
+    original length), so a huge culprit cannot make a huge message."""
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    keep = max(limit - 24, 8)
+    head, tail = keep * 2 // 3, keep // 3
+    return f"{text[:head]}…{text[-tail:]} ({len(text)} characters)"
+
+
+def quote(text: str, limit: int = MAX_QUOTED) -> str:
+    """``repr(text)``, or for a long text the :func:`shorten` of it in quotes."""
+    text = str(text)
+    return repr(text) if len(text) <= limit else f"'{shorten(text, limit)}'"
+
 
 class UnitselError(Exception):
     """Base class of the errors a user can cause and fix."""
@@ -27,9 +47,9 @@ class TextError(UnitselError, ValueError):
 
     def __init__(self, message: str, span: str | None = None, position: int | None = None):
         if span is not None and position is not None:
-            message = f"{message} (at character {position}: {span!r})"
+            message = f"{message} (at character {position}: {quote(span)})"
         elif span is not None:
-            message = f"{message} ({span!r})"
+            message = f"{message} ({quote(span)})"
         super().__init__(message)
         self.span = span
         self.position = position

@@ -1,11 +1,57 @@
-"""Writing outputs safely: temporary files next to the target, with normal permissions."""
+"""Writing outputs safely: where an output really goes, temporary files next to the target with
+normal permissions, and the tidying of temporaries that a killed process left behind.
+
+Outputs
+    A regular file is written to a temporary file beside it and renamed over it when complete
+    (:func:`write_atomically`). A symlink is followed: the file it points to is replaced
+    (atomically, beside the target) and the link stays. A FIFO, a character device (a
+    terminal, ``/dev/null``), a socket, anything under ``/dev/`` or ``/proc/`` and ``-``
+    (standard output) are written directly, streamed, never renamed over
+    (:func:`output_target`).
+
+Temporary names
+    ``.NAME.PID-XXXX.part`` (a file) or ``.NAME.PID-XXXX.SUFFIX`` (a folder): the PID of the
+    writing process is in the name, so the next run beside the same output removes the
+    temporaries of processes that no longer run (:func:`remove_stale_temporaries`), as
+    ``unitsel.corpus.writer.recover_interrupted`` does for corpora. A temporary whose PID is
+    alive is kept unless it is older than :data:`STALE_AGE` (the PID was reused); one without
+    a PID in its name (written by an older unitsel) is removed after :data:`STALE_AGE`.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
+import re
+import shutil
+import stat
+import sys
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
+
+from unitsel.errors import UnitselError
+
+#: Seconds after which a temporary file of a live PID (or of no PID) counts as left behind.
+STALE_AGE = 24 * 3600.0
+
+_STALE_PID = re.compile(r"^(\d+)-")
+
+#: What the errors of a full disk or a size limit mean, said plainly.
+DISK_ERRORS = {errno.ENOSPC: "the disk is full", errno.EFBIG: "the file-size limit is reached"}
+if hasattr(errno, "EDQUOT"):
+    DISK_ERRORS[errno.EDQUOT] = "the disk quota is exceeded"
+
+
+def describe_os_error(error: OSError) -> str:
+    """``FILE: reason`` of an ``OSError`` (the disk-full and size-limit cases said plainly)."""
+    reason = DISK_ERRORS.get(error.errno) or error.strerror or str(error)
+    if error.errno in DISK_ERRORS and error.strerror:
+        reason = f"{reason} ({error.strerror})"
+    names = [str(n) for n in (error.filename, error.filename2) if n is not None]
+    return f"{' -> '.join(names)}: {reason}" if names else reason
 
 
 def _umask() -> int:
@@ -14,11 +60,116 @@ def _umask() -> int:
     return mask
 
 
+def pid_alive(pid: int) -> bool:
+    """Whether a process ``pid`` runs on this machine (a zombie counts as dead)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:  # a zombie has exited; its parent has not reaped it yet
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state not in ("Z", "X")
+
+
+def is_stream(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is written in place, streamed: ``-``, anything under ``/dev/`` or
+    ``/proc/``, or an existing FIFO, character device or socket (symlinks followed)."""
+    text = os.fspath(path)
+    if text == "-" or text.startswith(("/dev/", "/proc/")):
+        return True
+    try:
+        mode = os.stat(text).st_mode
+    except OSError:
+        return False
+    return stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISSOCK(mode)
+
+
+def output_target(path: str | os.PathLike) -> tuple[Path, bool]:
+    """``(where, streamed)``: the file an output at ``path`` really writes.
+
+    ``-`` is standard output (``/dev/stdout``); streams (:func:`is_stream`) are written in
+    place (``streamed = True``); a symlink gives the file it points to (which need not exist
+    yet), replaced atomically beside itself; anything else is ``path`` itself.
+    """
+    if os.fspath(path) == "-":
+        return Path("/dev/stdout"), True
+    path = Path(path)
+    if is_stream(path):
+        return path, True
+    if path.is_symlink():
+        return Path(os.path.realpath(path)), False
+    return path, False
+
+
+def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
+    """Raise ``UnitselError`` unless a file can be written at ``path``; return the target
+    (:func:`output_target`). Checked before any work, so a mistake costs nothing."""
+    target, streamed = output_target(path)
+    if streamed:
+        return target
+    if target.is_dir():
+        raise UnitselError(f"{path} is a folder; give a file name for the {what}")
+    folder = target.parent
+    if not folder.exists():
+        raise UnitselError(f"{path}: the folder {folder} does not exist; create it or write "
+                           f"the {what} elsewhere")
+    if not folder.is_dir():
+        raise UnitselError(f"{path}: {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UnitselError(f"{path}: the folder {folder} is not writable")
+    return target
+
+
+def remove_stale_temporaries(path: Path) -> list[Path]:
+    """Remove the temporaries (``.NAME.*.part`` files, ``.NAME.*.part`` / ``.NAME.*.old``
+    folders) that a process no longer running left next to ``path``; return what was removed.
+    Never raises."""
+    path = Path(path)
+    removed: list[Path] = []
+    prefix = f".{path.name}."
+    try:
+        candidates = [p for p in path.parent.iterdir() if p.name.startswith(prefix)
+                      and p.name.endswith((".part", ".old"))]
+    except OSError:
+        return removed
+    now = time.time()
+    for candidate in candidates:
+        middle = candidate.name[len(prefix):]
+        match = _STALE_PID.match(middle)
+        try:
+            age = now - candidate.lstat().st_mtime
+        except OSError:
+            continue
+        if match is not None:
+            pid = int(match.group(1))
+            if pid == os.getpid() or (pid_alive(pid) and age < STALE_AGE):
+                continue
+        elif age < STALE_AGE:
+            continue
+        with contextlib.suppress(OSError):
+            if candidate.is_dir() and not candidate.is_symlink():
+                shutil.rmtree(candidate)
+            else:
+                candidate.unlink()
+            removed.append(candidate)
+    return removed
+
+
 def temporary_file(path: Path) -> Path:
-    """An empty temporary file next to ``path`` (``.NAME.XXXX.part``) whose permissions are what
-    a plain ``open`` would give (``mkstemp`` makes them private), so the rename into place
-    leaves an ordinary file. Raises ``OSError`` when the folder is not writable."""
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    """An empty temporary file next to ``path`` (``.NAME.PID-XXXX.part``) whose permissions
+    are what a plain ``open`` would give (``mkstemp`` makes them private), so the rename into
+    place leaves an ordinary file. Stale temporaries of dead processes are removed first.
+    Raises ``OSError`` when the folder is not writable."""
+    path = Path(path)
+    remove_stale_temporaries(path)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-", suffix=".part",
+                                dir=path.parent)
     os.close(fd)
     os.chmod(name, 0o666 & ~_umask())
     return Path(name)
@@ -27,18 +178,29 @@ def temporary_file(path: Path) -> Path:
 def temporary_folder(path: Path, suffix: str = ".part") -> Path:
     """An empty temporary folder next to ``path`` with ordinary permissions (like
     :func:`temporary_file`)."""
-    name = tempfile.mkdtemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    path = Path(path)
+    remove_stale_temporaries(path)
+    name = tempfile.mkdtemp(prefix=f".{path.name}.{os.getpid()}-", suffix=suffix,
+                            dir=path.parent)
     os.chmod(name, 0o777 & ~_umask())
     return Path(name)
 
 
 def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
-    """Call ``write(tmp)`` with a :func:`temporary_file` next to ``path``, then rename it over
-    ``path``: readers never see half a file, and on any error the temporary file is removed and
-    ``path`` is left as it was. Raises ``OSError`` as the writing or renaming does."""
-    tmp = temporary_file(path)
+    """Call ``write(tmp)`` with a :func:`temporary_file` next to the target of ``path``
+    (:func:`output_target`: a symlink's target), then rename it over the target: readers never
+    see half a file, and on any error the temporary file is removed and the target is left as
+    it was. A stream (FIFO, device, ``-``) is written directly: ``write(path)``. Raises
+    ``OSError`` as the writing or renaming does."""
+    target, streamed = output_target(path)
+    if streamed:
+        if target == Path("/dev/stdout"):
+            sys.stdout.flush()
+        write(target)
+        return
+    tmp = temporary_file(target)
     try:
         write(tmp)
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     finally:
         tmp.unlink(missing_ok=True)

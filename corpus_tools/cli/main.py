@@ -8,9 +8,10 @@
     corpus-tools info CORPUS
     corpus-tools report CORPUS -o DIR
 
-A mistake in the user's input raises a :class:`~unitsel.errors.UnitselError`; :func:`main` prints
-``corpus-tools COMMAND: error: ...`` (no traceback) and exits 2. A build in which some
-recordings failed still writes the others, lists the failures and exits 1.
+A mistake in the user's input raises a :class:`~unitsel.errors.UnitselError`; :func:`main` runs
+every subcommand inside the error boundary of :mod:`unitsel.cli.boundary`: ``corpus-tools
+COMMAND: error: ...`` (no traceback) and exit 2. A build in which a recording fails writes
+nothing (an existing corpus stays as it was) and names every recording that failed.
 """
 
 from __future__ import annotations
@@ -25,10 +26,9 @@ from corpus_tools.cli.align import add_align_command
 from corpus_tools.cli.demo import add_demo_corpus_command
 from corpus_tools.cli.design import add_design_command
 from unitsel import __version__
+from unitsel.cli.boundary import run_command
 from unitsel.errors import UnitselError
 
-#: Exit status of a build that wrote a corpus but skipped some recordings.
-EXIT_PARTIAL = 1
 EXIT_USER_ERROR = 2
 
 
@@ -75,11 +75,13 @@ def jobs_from_args(inputs: Sequence[str], alignments: Sequence[str]):
     from corpus_tools.build import BuildFailure, RecordingJob, pair_folder
 
     videos = [Path(x) for x in inputs if not Path(x).is_dir()]
+    folders = [x for x in inputs if Path(x).is_dir()]
     if len(alignments) != len(videos):
-        if not videos:
+        if folders and alignments:
             raise UnitselError(
-                "--alignment goes with a VIDEO; a FOLDER's recordings are paired with their "
-                "same-named alignment files (leave --alignment out)")
+                f"{folders[0]} is a folder, not a VIDEO: --alignment goes with a VIDEO; a "
+                "FOLDER's recordings are paired with their same-named alignment files (leave "
+                "--alignment out)")
         raise UnitselError(
             f"{len(videos)} video(s) but {len(alignments)} --alignment file(s): give each VIDEO "
             "followed by its --alignment FILE, e.g. `corpus-tools build a.mp4 --alignment "
@@ -134,18 +136,46 @@ def aligned_jobs(inputs: Sequence[str], transcripts: Sequence[str], language: st
     return jobs, failures
 
 
+def check_corpus_output(output: str | Path, append: bool = False) -> Path:
+    """Raise ``UnitselError`` unless a corpus can be written at ``output`` (checked before any
+    work); return where it goes (a symlink's target)."""
+    import os
+
+    from unitsel.corpus import is_corpus
+
+    path = Path(output)
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    folder = target.parent
+    if not folder.is_dir():
+        raise UnitselError(f"{output}: the folder {folder} does not exist; create it first")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UnitselError(f"{output}: the folder {folder} is not writable; write the corpus "
+                           "elsewhere")
+    if target.exists() and not target.is_dir():
+        raise UnitselError(f"{output} is a file, not a corpus; choose another output path (it "
+                           "is not replaced)")
+    if target.is_dir() and any(target.iterdir()) and not is_corpus(target):
+        raise UnitselError(f"{output} exists and is not a unitsel corpus; choose another "
+                           "output path (it is not replaced)")
+    if append and not is_corpus(target):
+        raise UnitselError(f"{output}: no corpus to append to; build it first (without "
+                           "--append)")
+    return target
+
+
 def _run_build(args: argparse.Namespace) -> int:
     from corpus_tools.build import build_corpus
 
     if args.transcript and args.alignment:
         raise UnitselError("give each VIDEO either --alignment or --transcript, not a mix")
+    if args.workers < 1:
+        raise UnitselError(f"--workers must be at least 1, got {args.workers}")
+    check_corpus_output(args.output, args.append)
     if args.transcript:
         jobs, failures = aligned_jobs(args.inputs, args.transcript, args.lang,
                                       Path(args.output))
     else:
         jobs, failures = jobs_from_args(args.inputs, args.alignment)
-    if args.workers < 1:
-        raise UnitselError(f"--workers must be at least 1, got {args.workers}")
     result = build_corpus(jobs, args.lang, Path(args.output), workers=args.workers,
                           append=args.append, show_progress=not args.quiet,
                           failures=failures)
@@ -155,12 +185,6 @@ def _run_build(args: argparse.Namespace) -> int:
     print(f"{verb} {result.output}: {result.recordings} recording(s), {result.frames} frames "
           f"({result.lost_frames} without a face), {result.units} units ({result.unusable} "
           f"unusable, {result.short} shorter than a frame)")
-    if result.failures:
-        print(f"corpus-tools build: error: {len(result.failures)} recording(s) not indexed:",
-              file=sys.stderr)
-        for failure in result.failures:
-            print(f"  {failure}", file=sys.stderr)
-        return EXIT_PARTIAL
     return 0
 
 
@@ -173,6 +197,9 @@ def _add_info(sub: argparse._SubParsersAction) -> None:
                        "lost-face frames, unusable units, hardness and confusion trees.")
     p.add_argument("corpus", metavar="CORPUS")
     p.add_argument("--json", action="store_true", help="print the statistics as JSON")
+    p.add_argument("--check", action="store_true",
+                   help="verify the whole corpus (tables against arrays, every array byte, "
+                   "the statistics the search decodes); exit 2 naming what is damaged")
     p.set_defaults(run=_run_info)
 
 
@@ -251,11 +278,35 @@ def _closest_pairs(tree, skip: set[str], n: int = 4) -> str:
     return f"; closest measured: {pairs}"
 
 
+def check_corpus(corpus) -> str:
+    """Verify an open corpus fully (``unitsel.corpus.validate.verify_corpus`` and the search's
+    hardness and confusion trees decoded); return a one-line summary, or raise
+    ``CorpusDamagedError`` naming the first problem (and listing the others)."""
+    from unitsel.corpus.validate import CorpusDamagedError, verify_corpus
+    from unitsel.select.confusion import corpus_trees
+    from unitsel.select.hardness import corpus_hardness
+
+    problems = verify_corpus(corpus)
+    for decode in (corpus_hardness, corpus_trees):
+        try:
+            decode(corpus)
+        except UnitselError as error:
+            problems.append(getattr(error, "what", str(error)))
+    if problems:
+        more = "".join(f"\n  {p}" for p in problems[1:])
+        raise CorpusDamagedError(corpus.path, problems[0] + (
+            f" (and {len(problems) - 1} more problem(s) below)" if more else "")) from None
+    return (f"{corpus.path}: ok ({len(corpus.recordings)} recordings, {corpus.n_frames} "
+            f"frames, {corpus.n_units} units; every table, array and statistic checked)")
+
+
 def _run_info(args: argparse.Namespace) -> int:
     from unitsel.corpus import Corpus
 
     with Corpus.open(args.corpus) as corpus:
-        if args.json:
+        if args.check:
+            print(check_corpus(corpus))
+        elif args.json:
             print(json.dumps({"meta": corpus.meta, "stats": corpus.stats}, indent=1,
                              ensure_ascii=False))
         else:
@@ -325,16 +376,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "run", None):
         parser.print_help()
         return EXIT_USER_ERROR
-    try:
-        return args.run(args)
-    except UnitselError as error:
-        print(f"corpus-tools {args.command}: error: {error}", file=sys.stderr)
-        return EXIT_USER_ERROR
-    except KeyboardInterrupt:
-        print(f"corpus-tools {args.command}: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        return 0
+    return run_command("corpus-tools", args, args.run)
 
 
-__all__ = ["build_parser", "describe_corpus", "jobs_from_args", "main", "parse_args"]
+__all__ = ["build_parser", "check_corpus", "check_corpus_output", "describe_corpus",
+           "jobs_from_args", "main", "parse_args"]

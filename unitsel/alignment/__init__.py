@@ -24,12 +24,13 @@ from pathlib import Path
 from unitsel.alignment.base import AlignmentFormat
 from unitsel.alignment.grid import GridAlignFormat
 from unitsel.alignment.htk import HtkLabFormat
+from unitsel.alignment.intervals import too_long
 from unitsel.alignment.json_format import JsonFormat
 from unitsel.alignment.textgrid import TextGridFormat, write_textgrid
 from unitsel.errors import AlignmentError
 from unitsel.text.inventory import LANGUAGES
 from unitsel.text.phone_labels import is_silence
-from unitsel.text.utterance import Utterance
+from unitsel.text.utterance import MAX_UTTERANCE_SECONDS, Utterance
 
 #: Every known format, in the order used when sniffing a file's content.
 FORMATS: tuple[AlignmentFormat, ...] = (TextGridFormat(), HtkLabFormat(), JsonFormat(),
@@ -114,7 +115,14 @@ def read_alignment(path: str | Path, language: str, format: str | None = None) -
         raise AlignmentError(f"cannot tell the alignment format from the suffix "
                              f"{path.suffix or '(none)'!r} or the content; known formats: "
                              f"{_known()}; rename the file or pass format=...", source)
-    return fmt.read(path, language)
+    utterance = fmt.read(path, language)
+    if len(utterance) and utterance.end > MAX_UTTERANCE_SECONDS:  # e.g. a tier's xmax = 1e9
+        last = utterance.units[-1]
+        raise AlignmentError(too_long(
+            f"the alignment ends at {utterance.end:g} s (its last unit {last.label!r} runs "
+            f"from {last.start:g} s; for a TextGrid, check the tier's and the file's xmax)"),
+            source)
+    return utterance
 
 
 def write_alignment(utterance: Utterance, path: str | Path, format: str | None = None) -> None:

@@ -38,7 +38,7 @@ from unitsel.text.phones_zh import (
     ipa_phones_to_units,
     pinyin_phones_to_units,
 )
-from unitsel.text.utterance import TimedUnit, Utterance, Word
+from unitsel.text.utterance import MAX_UTTERANCE_SECONDS, TimedUnit, Utterance, Word
 
 #: Intervals closer than this (seconds) are treated as touching; overlaps up to it are snapped.
 TIME_TOLERANCE = 1e-6
@@ -108,6 +108,8 @@ def check_intervals(
         if end < start:
             raise _error(f"{phone.label!r} ends ({end:g} s) before it starts ({start:g} s)",
                          phone, path, tier)
+        if end > MAX_UTTERANCE_SECONDS:
+            raise _error(too_long(f"{phone.label!r} ends at {end:g} s"), phone, path, tier)
         if checked:
             previous = checked[-1]
             if start < previous.start - TIME_TOLERANCE:
@@ -129,6 +131,12 @@ def check_intervals(
                          phone, path, tier)
         checked.append(replace(phone, start=start, end=end) if start != phone.start else phone)
     return checked
+
+
+def too_long(what: str) -> str:
+    """The message for a time past :data:`~unitsel.text.utterance.MAX_UTTERANCE_SECONDS`."""
+    return (f"{what}, beyond the limit of {MAX_UTTERANCE_SECONDS / 3600:g} hours for one "
+            "alignment; are the times in another unit than seconds (or is this value a typo)?")
 
 
 def _finite(x: float) -> bool:

@@ -1,7 +1,9 @@
 """The ``unitsel`` command line.
 
 Subcommands are small functions over the library API. A mistake in the user's input raises a
-:class:`~unitsel.errors.UnitselError`; :func:`main` prints its message (no traceback) and exits 2.
+:class:`~unitsel.errors.UnitselError`; :func:`main` runs every subcommand inside the error
+boundary of :mod:`unitsel.cli.boundary` (one ``error:`` line and exit 2 for the user's input or
+environment, a traceback and a request for a report for a bug).
 """
 
 from __future__ import annotations
@@ -14,8 +16,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from unitsel import __version__
+from unitsel.cli.boundary import run_command
 from unitsel.cli.synth import add_synth_command
 from unitsel.errors import UnitselError
+from unitsel.files import check_output_file
 from unitsel.text.utterance import Utterance
 
 SAMPLE_SENTENCE = "你好，欢迎使用视觉语音合成。"
@@ -59,6 +63,8 @@ def _utterance_from_args(args: argparse.Namespace) -> Utterance:
 
 
 def _run_units(args: argparse.Namespace) -> int:
+    if args.output:
+        check_output_file(args.output, "units")
     utterance = _utterance_from_args(args)
     if args.format == "table":
         _emit(args.output, utterance.describe() + "\n")
@@ -85,11 +91,11 @@ def _emit(output: str | None, text: str) -> None:
 
 
 def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Write through a temporary file in the same folder and rename when complete."""
-    if path.parent and not path.parent.exists():
-        raise UnitselError(f"{path}: the folder {path.parent} does not exist")
+    """Write through a temporary file beside the target and rename when complete (a symlink's
+    target; FIFOs, devices and ``-`` are written directly: ``unitsel.files``)."""
     from unitsel.files import write_atomically
 
+    check_output_file(path, "output")
     try:
         write_atomically(path, write)
     except OSError as error:
@@ -144,6 +150,8 @@ def _run_select(args: argparse.Namespace) -> int:
         raise UnitselError("give either TEXT or --alignment FILE, not both")
     if not args.alignment and args.text is None:
         raise UnitselError("give a TEXT to select clips for (or --alignment FILE)")
+    if args.output:
+        check_output_file(args.output, "selection")
     with Corpus.open(args.corpus) as corpus:
         lang = args.lang or corpus.language
         if args.alignment:
@@ -220,13 +228,4 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "run", None):
         parser.print_help()
         return 2
-    try:
-        return args.run(args)
-    except UnitselError as error:
-        print(f"unitsel {args.command}: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("unitsel: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        return 0
+    return run_command("unitsel", args, args.run)

@@ -37,6 +37,13 @@ from unitsel.corpus.schema import (
     CorpusShapeRanges,
     RecordingInfo,
 )
+from unitsel.corpus.validate import (
+    CorpusDamagedError,
+    check_meta,
+    decode_stat,
+    decode_stats,
+    schema_version_of,
+)
 from unitsel.errors import UnitselError
 from unitsel.text.inventory import get_language
 from unitsel.text.utterance import CONTEXT_OFFSETS
@@ -68,8 +75,9 @@ class Corpus:
         self.path = path
         self._db = db
         meta = dict(db.execute("SELECT key, value FROM meta"))
+        check_meta(meta, path)
         self.meta = meta
-        self.schema_version = int(meta["schema_version"])
+        self.schema_version = schema_version_of(meta["schema_version"], path)
         self.language = meta["language"]
         self.unitsel_version = meta.get("unitsel_version", "?")
         self.created = meta.get("created", "")
@@ -81,8 +89,8 @@ class Corpus:
         self.reasons: dict[int, str] = {
             int(i): r for i, r in db.execute(
                 "SELECT id, reason FROM units WHERE usable = 0 ORDER BY id")}
-        self.stats: dict[str, Any] = {
-            name: json.loads(text) for name, text in db.execute("SELECT name, json FROM stats")}
+        self.stats: dict[str, Any] = decode_stats(db.execute("SELECT name, json FROM stats"),
+                                                  path)
         if require_stats:
             missing = [k for k in REQUIRED_STATS if k not in self.stats]
             if missing:
@@ -139,7 +147,7 @@ class Corpus:
             row = db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
             if row is None:
                 raise UnitselError(f"{index} has no schema version; it is not a unitsel corpus")
-            version = int(row[0])
+            version = schema_version_of(row[0], path)
             if version != SCHEMA_VERSION:
                 from unitsel import __version__
 
@@ -151,8 +159,13 @@ class Corpus:
                     + (", or upgrade unitsel" if version > SCHEMA_VERSION else ""))
             return cls(path, db, require_stats)
         except sqlite3.DatabaseError as error:
-            raise UnitselError(f"{index}: cannot read the corpus index ({error}); rebuild the "
-                               "corpus") from None
+            raise CorpusDamagedError(path, f"cannot read its index {INDEX_FILE} ({error})"
+                                     ) from None
+        except UnitselError:
+            raise
+        except (KeyError, TypeError, ValueError) as error:  # a row that does not decode
+            raise CorpusDamagedError(path, f"a table of its index does not decode "
+                                     f"({type(error).__name__}: {error})") from None
 
     def _load(self, name: str, item_shape: tuple[int, ...], dtype) -> np.ndarray:
         file = self.path / name
@@ -315,12 +328,12 @@ class Corpus:
         (:class:`unitsel.text.durations.DurationModel`)."""
         from unitsel.text.durations import DurationModel
 
-        return DurationModel.from_dict(self.stat("duration_model"))
+        return decode_stat(self, "duration_model", DurationModel.from_dict)
 
     @cached_property
     def shape_ranges(self) -> CorpusShapeRanges:
         """Corpus-wide lip height and width ranges (SD normalisation, DESIGN.md §4)."""
-        return CorpusShapeRanges.from_dict(self.stat("shape_ranges"))
+        return decode_stat(self, "shape_ranges", CorpusShapeRanges.from_dict)
 
     @property
     def coverage(self) -> dict[str, int]:

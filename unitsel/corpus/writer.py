@@ -37,6 +37,7 @@ from unitsel.corpus.schema import (
     UnitClip,
 )
 from unitsel.errors import UnitselError
+from unitsel.files import describe_os_error, pid_alive
 from unitsel.text.inventory import get_language
 
 _BUILD_MARK = "BUILDING"  # present only in a temporary directory while a build writes it
@@ -48,16 +49,6 @@ def _nan_to_none(value: float) -> float | None:
 
 def _temp_name(output: Path, kind: str) -> Path:
     return output.parent / f".{output.name}.{kind}-{secrets.token_hex(4)}"
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def recover_interrupted(output: Path) -> list[str]:
@@ -77,11 +68,15 @@ def recover_interrupted(output: Path) -> list[str]:
             pid = int(mark.read_text().split()[0])
         except (OSError, ValueError, IndexError):
             pid = -1
-        if pid > 0 and _pid_alive(pid):
+        if pid > 0 and pid_alive(pid):
             continue
         shutil.rmtree(tmp, ignore_errors=True)
         done.append(f"removed the temporary directory {tmp} of an interrupted build")
     for old in sorted(output.parent.glob(f".{output.name}.old-*")):
+        if old.is_symlink():  # a link that a build of an older unitsel moved aside
+            old.unlink(missing_ok=True)
+            done.append(f"removed {old}, a link left over from a replaced corpus")
+            continue
         if not output.exists() and (old / INDEX_FILE).exists():
             os.replace(old, output)
             done.append(f"restored {output} from {old} (a build was interrupted while "
@@ -115,17 +110,22 @@ class CorpusWriter:
         Start from a copy of the existing corpus at ``output`` and add recordings to it.
 
     Use as a context manager: leaving the block with an exception deletes the temporary
-    directory and leaves ``output`` untouched.
+    directory and leaves ``output`` untouched. An ``output`` that is a symlink is followed:
+    the corpus is written beside the folder it points to and replaces it, the link stays.
     """
 
     def __init__(self, output: Path | str, language: str, patch_shape: tuple[int, int],
                  patch_geometry: Mapping | None = None, append: bool = False):
         self.output = Path(output)
+        self.notes: list[str] = []
+        if self.output.is_symlink():  # replace the corpus where the link points
+            self.notes += recover_interrupted(self.output)
+            self.output = Path(os.path.realpath(self.output))
         self.language = get_language(language).code
         self.patch_shape = (int(patch_shape[0]), int(patch_shape[1]))
         self.patch_geometry = dict(patch_geometry or {})
         self.append = append
-        self.notes = recover_interrupted(self.output)
+        self.notes += recover_interrupted(self.output)
         if not self.output.parent.is_dir():
             raise UnitselError(f"{self.output}: the folder {self.output.parent} does not exist")
         empty_dir = self.output.is_dir() and not any(self.output.iterdir())
@@ -137,8 +137,13 @@ class CorpusWriter:
             raise UnitselError(f"{self.output}: no corpus to append to; build it first "
                                "(without --append)")
         self.tmp = _temp_name(self.output, "tmp")
-        self.tmp.mkdir()
-        (self.tmp / _BUILD_MARK).write_text(f"{os.getpid()}\n")
+        try:
+            self.tmp.mkdir()
+            (self.tmp / _BUILD_MARK).write_text(f"{os.getpid()}\n")
+        except OSError as error:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            raise UnitselError(f"{self.output}: cannot write a corpus in the folder "
+                               f"{self.output.parent} ({describe_os_error(error)})") from None
         try:
             if append:
                 self._start_from_existing()

@@ -541,9 +541,12 @@ def corpus_trees(corpus) -> ConfusionTrees:
     Raises
     ------
     UnitselError
-        When the corpus has no trees statistics (:meth:`unitsel.corpus.Corpus.stat`).
+        When the corpus has no trees statistics (:meth:`unitsel.corpus.Corpus.stat`), or
+        they do not decode (the corpus is damaged).
     """
-    return ConfusionTrees.from_dict(corpus.stat("trees"))
+    from unitsel.corpus.validate import decode_stat
+
+    return decode_stat(corpus, "trees", ConfusionTrees.from_dict)
 
 
 __all__ = [

@@ -194,9 +194,12 @@ def corpus_hardness(corpus) -> Hardness:
     Raises
     ------
     UnitselError
-        When the corpus has no hardness statistics (:meth:`unitsel.corpus.Corpus.stat`).
+        When the corpus has no hardness statistics (:meth:`unitsel.corpus.Corpus.stat`), or
+        they do not decode (the corpus is damaged).
     """
-    return Hardness.from_dict(corpus.stat("hardness"))
+    from unitsel.corpus.validate import decode_stat
+
+    return decode_stat(corpus, "hardness", Hardness.from_dict)
 
 
 __all__ = ["Hardness", "corpus_hardness", "default_hardness", "estimate_hardness"]

@@ -33,10 +33,15 @@ from typing import TYPE_CHECKING
 from unitsel.corpus.clips import output_frame_count
 from unitsel.errors import UnitselError
 from unitsel.media.audio import AudioTrack
-from unitsel.text.utterance import Utterance
+from unitsel.text.utterance import MAX_UTTERANCE_SECONDS, Utterance
 
 if TYPE_CHECKING:
     from unitsel.text.durations import DurationModel
+
+#: Highest output frame rate accepted.
+MAX_FPS = 240.0
+#: Most frames one synthesis may have (three hours at 60 fps).
+MAX_OUTPUT_FRAMES = int(MAX_UTTERANCE_SECONDS * 60)
 
 AUDIO_TOLERANCE = 0.25
 """Audio may differ from the alignment's length by this many seconds ..."""
@@ -113,10 +118,30 @@ def read_inputs(
         model=None if duration_model is None else duration_model(lang))
     if not len(utterance):
         raise UnitselError("the utterance has no units: nothing to say")
+    check_size(utterance, fps, what)
     n_frames = output_frame_count(utterance.end, fps)
     notes = ([] if audio_track is None
              else check_audio_length(audio_track, n_frames / fps, what, fit_audio))
     return SynthesisInputs(utterance, audio_track, n_frames, notes)
+
+
+def check_size(utterance: Utterance, fps: float, what: str) -> None:
+    """Raise before anything is allocated when the video would be absurdly long: more than
+    :data:`~unitsel.text.utterance.MAX_UTTERANCE_SECONDS`, or more than
+    :data:`MAX_OUTPUT_FRAMES` frames at ``fps`` (the message names the last unit)."""
+    end = float(utterance.end)
+    last = utterance.units[-1]
+    if not end <= MAX_UTTERANCE_SECONDS:
+        raise UnitselError(
+            f"{what} ends at {end:g} s (its last unit {last.label!r} from {last.start:g} s), "
+            f"beyond the limit of {MAX_UTTERANCE_SECONDS / 3600:g} hours for one synthesis; "
+            "check the times (or the speaking rate)")
+    if not 0 < fps <= MAX_FPS:
+        raise UnitselError(f"the frame rate must be in (0, {MAX_FPS:g}] frames per second, "
+                           f"got {fps:g}")
+    if end * fps > MAX_OUTPUT_FRAMES:
+        raise UnitselError(f"{what} lasts {end:g} s: {end * fps:.0f} frames at {fps:g} fps, "
+                           f"beyond the limit of {MAX_OUTPUT_FRAMES} frames for one synthesis")
 
 
 def check_given(*, text: str | None, alignment: str | Path | Utterance | None,
@@ -250,9 +275,12 @@ def _speak(text: str, lang: str, rate: float, model) -> tuple[Utterance, AudioTr
 __all__ = [
     "AUDIO_TOLERANCE",
     "AUDIO_TOLERANCE_SHARE",
+    "MAX_FPS",
+    "MAX_OUTPUT_FRAMES",
     "SynthesisInputs",
     "check_audio_length",
     "check_given",
+    "check_size",
     "open_audio",
     "read_checked_alignment",
     "read_inputs",

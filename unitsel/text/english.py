@@ -41,7 +41,7 @@ import re
 import unicodedata
 from collections.abc import Mapping, Sequence
 
-from unitsel.errors import PronunciationError, TextError
+from unitsel.errors import PronunciationError, TextError, quote
 from unitsel.text.durations import PAUSES, PlannedUnit
 from unitsel.text.inventory import SIL
 
@@ -229,7 +229,7 @@ def pronounce(word: str, letter_names: Mapping[str, Sequence[str]] = LETTER_NAME
     phones = _lookup(fold(word.strip()), letter_names)
     if not phones:
         raise PronunciationError(
-            f"no English pronunciation for {word!r}: check the spelling, write the word as it "
+            f"no English pronunciation for {quote(word)}: check the spelling, write the word as it "
             "sounds, or give an alignment with phone times instead of text",
             [word],
         )
@@ -471,7 +471,9 @@ def english_plan(text: str) -> tuple[list[PlannedUnit], list[tuple[str, str]]]:
         elif not _readable(token):
             raise _unreadable_error(text, position)
     if unknown:
-        listing = ", ".join(f"{word!r} (at character {pos})" for word, pos in unknown)
+        listing = ", ".join(f"{quote(word)} (at character {pos})" for word, pos in unknown[:10])
+        if len(unknown) > 10:
+            listing += f" and {len(unknown) - 10} more"
         raise PronunciationError(
             f"no English pronunciation for {len(unknown)} word{'s' * (len(unknown) > 1)}: "
             f"{listing}; check the spelling, write the words as they sound, or give an "

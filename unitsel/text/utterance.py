@@ -14,6 +14,12 @@ from unitsel.text.inventory import SIL, Language, UnitKind, get_language
 
 CONTEXT_OFFSETS = (-2, -1, 1, 2)
 
+#: Longest utterance accepted (seconds): an alignment, text or audio asking for more is refused
+#: with the interval or option at fault before anything is allocated for its frames (three hours
+#: is far beyond any sentence to be synthesised or recording to be indexed, yet its per-frame
+#: arrays still fit in memory).
+MAX_UTTERANCE_SECONDS = 3 * 3600.0
+
 
 @dataclass(frozen=True)
 class TimedUnit:
