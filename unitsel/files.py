@@ -123,7 +123,25 @@ def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
         raise UnitselError(f"{path}: {folder} is not a folder")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise UnitselError(f"{path}: the folder {folder} is not writable")
+    remove_stale_temporaries(target)
     return target
+
+
+def write_stdout(text: str) -> None:
+    """Write ``text`` to standard output and flush, every byte accounted for: a short write
+    (full disk, file-size limit) raises ``OSError`` here, where one large ``sys.stdout.write``
+    can lose the rest of the text silently."""
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # replaced by a test harness or an IDE
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
+    data = memoryview(text.encode(sys.stdout.encoding or "utf-8", errors="replace"))
+    while data:
+        written = os.write(fd, data)
+        data = data[written:]
 
 
 def remove_stale_temporaries(path: Path) -> list[Path]:

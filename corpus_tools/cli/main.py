@@ -28,6 +28,7 @@ from corpus_tools.cli.design import add_design_command
 from unitsel import __version__
 from unitsel.cli.boundary import run_command
 from unitsel.errors import UnitselError
+from unitsel.files import write_stdout
 
 EXIT_USER_ERROR = 2
 
@@ -305,12 +306,13 @@ def _run_info(args: argparse.Namespace) -> int:
 
     with Corpus.open(args.corpus) as corpus:
         if args.check:
-            print(check_corpus(corpus))
+            text = check_corpus(corpus)
         elif args.json:
-            print(json.dumps({"meta": corpus.meta, "stats": corpus.stats}, indent=1,
-                             ensure_ascii=False))
+            text = json.dumps({"meta": corpus.meta, "stats": corpus.stats}, indent=1,
+                              ensure_ascii=False)
         else:
-            print(describe_corpus(corpus))
+            text = describe_corpus(corpus)
+    write_stdout(text + "\n")
     return 0
 
 

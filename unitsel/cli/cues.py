@@ -3,6 +3,7 @@
 ::
 
     add_cue_arguments(parser)                 # when building the subcommand
+    check_requested_cues(args)                # with the other options, before any work
     write_requested_cues(args, result.cues)   # after the synthesis
 
 The formats themselves are :mod:`unitsel.export`'s.
@@ -39,6 +40,24 @@ def add_cue_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def check_requested_cues(args: argparse.Namespace) -> list:
+    """The exporters of the ``--cues`` files, every option and output path checked before any
+    work (an unknown suffix or format, a folder, a missing folder); raises ``UnitselError``."""
+    from unitsel.files import check_output_file
+
+    paths = getattr(args, "cues", None) or []
+    fmt = getattr(args, "cues_format", None)
+    if fmt is not None and not paths:
+        raise UnitselError("--cues-format needs a --cues FILE to write")
+    if fmt is not None and len(paths) > 1:
+        raise UnitselError("--cues-format applies to one --cues file; with several, let each "
+                           "file's suffix name its format")
+    exporters = [get_exporter(fmt) if fmt is not None else exporter_for_path(p) for p in paths]
+    for path in paths:
+        check_output_file(path, "cues")
+    return exporters
+
+
 def write_requested_cues(args: argparse.Namespace, track: MouthTrack, *,
                          sound_file: str | os.PathLike | None = None) -> list[Path]:
     """Write the files asked for by :func:`add_cue_arguments` options.
@@ -57,13 +76,7 @@ def write_requested_cues(args: argparse.Namespace, track: MouthTrack, *,
         or suffix, or a file that cannot be written.
     """
     paths = getattr(args, "cues", None) or []
-    fmt = getattr(args, "cues_format", None)
-    if fmt is not None and not paths:
-        raise UnitselError("--cues-format needs a --cues FILE to write")
-    if fmt is not None and len(paths) > 1:
-        raise UnitselError("--cues-format applies to one --cues file; with several, let each "
-                           "file's suffix name its format")
-    exporters = [get_exporter(fmt) if fmt is not None else exporter_for_path(p) for p in paths]
+    exporters = check_requested_cues(args)
     if sound_file is None:
         sound_file = getattr(args, "audio", None)
     for exporter, path in zip(exporters, paths, strict=True):
@@ -71,4 +84,4 @@ def write_requested_cues(args: argparse.Namespace, track: MouthTrack, *,
     return [Path(p) for p in paths]
 
 
-__all__ = ["add_cue_arguments", "write_requested_cues"]
+__all__ = ["add_cue_arguments", "check_requested_cues", "write_requested_cues"]

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -19,7 +18,7 @@ from unitsel import __version__
 from unitsel.cli.boundary import run_command
 from unitsel.cli.synth import add_synth_command
 from unitsel.errors import UnitselError
-from unitsel.files import check_output_file
+from unitsel.files import check_output_file, write_stdout
 from unitsel.text.utterance import Utterance
 
 SAMPLE_SENTENCE = "你好，欢迎使用视觉语音合成。"
@@ -79,7 +78,7 @@ def _run_units(args: argparse.Namespace) -> int:
             with tempfile.TemporaryDirectory() as d:
                 tmp = Path(d) / "units.TextGrid"
                 write_textgrid(utterance, tmp)
-                sys.stdout.write(tmp.read_text(encoding="utf-8"))
+                write_stdout(tmp.read_text(encoding="utf-8"))
     return 0
 
 
@@ -87,7 +86,7 @@ def _emit(output: str | None, text: str) -> None:
     if output:
         _atomic_write(Path(output), lambda tmp: tmp.write_text(text, encoding="utf-8"))
     else:
-        sys.stdout.write(text)
+        write_stdout(text)
 
 
 def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:

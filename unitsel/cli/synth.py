@@ -13,8 +13,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from unitsel.cli.cues import add_cue_arguments, write_requested_cues
+from unitsel.cli.cues import add_cue_arguments, check_requested_cues, write_requested_cues
 from unitsel.errors import UnitselError
+
+#: Most frames each side of a join that ``--morph-frames`` may ask for.
+MAX_MORPH_FRAMES = 50
 
 
 def add_search_weights(parser: argparse.ArgumentParser) -> None:
@@ -116,6 +119,7 @@ def check_synth_args(args: argparse.Namespace) -> None:
     """Mistakes in the options of ``synth``/``say``, found before any work; the output path
     is checked too."""
     from unitsel.media.encode import check_frames_dir, check_video_path
+    from unitsel.synthesis.inputs import MAX_FPS
 
     if getattr(args, "alignment", None) and args.text:
         raise UnitselError("give either TEXT or --alignment FILE, not both")
@@ -131,10 +135,17 @@ def check_synth_args(args: argparse.Namespace) -> None:
         raise UnitselError(f"--alpha must be in [0, 1], got {args.alpha}")
     if not args.beta >= 0.0:
         raise UnitselError(f"--beta must be 0 or more, got {args.beta}")
+    fps = getattr(args, "fps", None)
+    if fps is not None and not 0 < fps <= MAX_FPS:
+        raise UnitselError(f"--fps must be in (0, {MAX_FPS:g}], got {fps:g}")
+    morph = getattr(args, "morph_frames", None)
+    if morph is not None and not 0 <= morph <= MAX_MORPH_FRAMES:
+        raise UnitselError(f"--morph-frames must be in 0..{MAX_MORPH_FRAMES}, got {morph}")
     if args.output:
         check_video_path(args.output)
     else:
         check_frames_dir(args.frames)
+    check_requested_cues(args)
 
 
 def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> int:
@@ -159,9 +170,13 @@ def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> 
         if bar is not None:
             bar.close()
     written = write_requested_cues(args, result.cues)
-    print(f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}")
+    # the video or cues may go to standard output: then the summary goes to stderr
+    to_stdout = any(str(p) in ("-", "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1")
+                    for p in [args.output, *(getattr(args, "cues", None) or [])])
+    report = sys.stderr if to_stdout else sys.stdout
+    print(f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}", file=report)
     for path in written:
-        print(f"cues -> {path}")
+        print(f"cues -> {path}", file=report)
     return 0
 
 

@@ -19,9 +19,12 @@ Audio
 Streaming and atomic output
     Frames and audio are pulled one at a time and muxed as they come (the audio is kept up with
     the video), so memory does not grow with the length. The file is written under a temporary
-    name next to the output (``.NAME.XXXX.part``) and renamed over it only when complete; on any
-    error or interruption the partial file is removed. ``frames_dir`` output goes through a
-    temporary folder the same way.
+    name next to the output (``.NAME.PID-XXXX.part``, beside a symlink's target) and renamed
+    over it only when complete; on any error or interruption the partial file is removed, and
+    one left by a killed process is removed by the next write beside it
+    (``unitsel.files.remove_stale_temporaries``). A stream (``-``, a FIFO, a device) is written
+    in place as a fragmented mp4, which needs no seeking back. ``frames_dir`` output goes
+    through a temporary folder the same way.
 
 Recordings (:func:`encode_recording`)
     The demo corpus's recordings (:mod:`corpus_tools.demo_corpus`) are written plainly, as a
@@ -49,7 +52,13 @@ import cv2
 import numpy as np
 
 from unitsel.errors import UnitselError
-from unitsel.files import temporary_file, temporary_folder
+from unitsel.files import (
+    is_stream,
+    output_target,
+    remove_stale_temporaries,
+    temporary_file,
+    temporary_folder,
+)
 from unitsel.media.audio import AUDIO_RATE, AudioFeed, AudioTrack, channel_layout
 
 VIDEO_CODEC = "libx264"
@@ -169,7 +178,10 @@ class EncodeStats:
 
 
 def check_video_path(path: str | Path) -> Path:
-    """Raise ``UnitselError`` unless an mp4 can be written at ``path`` (before any rendering)."""
+    """Raise ``UnitselError`` unless an mp4 can be written at ``path`` (before any rendering).
+    A stream (``-``, a FIFO, a device: ``unitsel.files.is_stream``) needs no suffix."""
+    if is_stream(path):
+        return Path(path)
     path = Path(path)
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise UnitselError(f"{path}: the output must be an .mp4 (or .m4v, .mov) file; to write "
@@ -177,6 +189,8 @@ def check_video_path(path: str | Path) -> Path:
     if path.is_dir():
         raise UnitselError(f"{path} is a folder; give a file name ending in .mp4")
     _check_parent(path, "video")
+    target, _ = output_target(path)
+    remove_stale_temporaries(target)  # what a killed run left: gone before this one starts
     return path
 
 
@@ -213,12 +227,16 @@ def encode_video(
 
     path = check_video_path(path)
     clock = time.perf_counter()
-    temporary = _temporary_file(path)
+    target, streamed = output_target(path)
+    # A stream cannot be seeked back into for +faststart: it gets a fragmented mp4, written
+    # as it comes; a file (or a symlink's target) is written beside itself and renamed.
+    temporary = target if streamed else _temporary_file(target)
+    flags = "frag_keyframe+empty_moov" if streamed else "+faststart"
     container = None
     count = 0
     try:
         container = av.open(str(temporary), mode="w", format="mov" if path.suffix.lower() ==
-                            ".mov" else "mp4", options={"movflags": "+faststart"})
+                            ".mov" else "mp4", options={"movflags": flags})
         rate = _rate(float(fps))
         video = sound = feed = None
         for frame in frames:
@@ -266,7 +284,8 @@ def encode_video(
                 container.mux(packet)
         container.close()
         container = None
-        os.replace(temporary, path)
+        if not streamed:
+            os.replace(temporary, target)
     except av.FFmpegError as error:
         raise UnitselError(f"{path}: writing the video failed ({error})") from None
     except OSError as error:
@@ -276,7 +295,8 @@ def encode_video(
         if container is not None:
             with contextlib.suppress(Exception):
                 container.close()
-        temporary.unlink(missing_ok=True)
+        if not streamed:
+            temporary.unlink(missing_ok=True)
     return EncodeStats(count, count / float(fps), time.perf_counter() - clock, path)
 
 
@@ -417,8 +437,8 @@ def write_frames(
                         pcm = np.clip(np.round(samples.T * 32767.0), -32768, 32767)
                         out.writeframes(pcm.astype("<i2").tobytes())
         if directory.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", suffix=".old",
-                                        dir=directory.parent))
+            old = Path(tempfile.mkdtemp(prefix=f".{directory.name}.{os.getpid()}-",
+                                        suffix=".old", dir=directory.parent))
             old.rmdir()
             os.replace(directory, old)
             os.replace(temporary, directory)
