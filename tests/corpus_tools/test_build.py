@@ -413,7 +413,7 @@ def make_faceless_video(path: Path, frames: int = 30) -> None:
             container.mux(packet)
 
 
-def test_bad_inputs_are_reported_per_recording(tmp_path):
+def test_bad_inputs_are_reported_per_recording_and_nothing_is_written(tmp_path):
     good = "bbaf3s"
     inputs = tmp_path / "in"
     inputs.mkdir()
@@ -453,23 +453,36 @@ def test_bad_inputs_are_reported_per_recording(tmp_path):
         args += [video, "--alignment", align]
     out = tmp_path / "C"
     result = run_cli("build", *args, "--lang", "en", "-o", out, "-q")
-    assert result.returncode == 1, result.stderr
+    assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr
-    assert "5 recording(s) not indexed" in result.stderr
     lines = result.stderr.splitlines()
+    # the alignments are read first: the bad label fails the build before any video is read,
+    # one failure on one line naming the recording and the reason
+    assert lines[0].startswith("corpus-tools build: error: ") and len(lines) == 1, lines
+    assert "badlabel.mpg" in lines[0] and "QQ" in lines[0] and "nothing was written" in lines[0]
 
     def reason(name: str) -> str:
         found = [line for line in lines if name in line]
         assert found, (name, result.stderr)
         return " ".join(found).lower()
 
+    assert not out.exists() and not list(tmp_path.glob(".C.*"))
+    # with good alignments, every recording is measured and every failure listed
+    args = []
+    for video, align in pairs:
+        if video.name != "badlabel.mpg":
+            args += [video, "--alignment", align]
+    result = run_cli("build", *args, "--lang", "en", "-o", out, "-q")
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    lines = result.stderr.splitlines()
+    assert lines[0].startswith("corpus-tools build: error: 4 of 5 recordings could not be "
+                               "indexed, so nothing was written"), result.stderr
+    assert "6.000 s" in reason("toolong") and "ends" in reason("toolong")
     assert "notvideo.mpg" in reason("notvideo")
     assert "truncated.mpg" in reason("truncated")
-    assert "6.000 s" in reason("toolong") and "ends" in reason("toolong")
-    assert "qq" in reason("badlabel")
     assert "face" in reason("noface")
-    with Corpus.open(out) as corpus:  # the good recording is indexed all the same
-        assert [Path(r.path).name for r in corpus.recordings] == ["good.mpg"]
+    assert "good.mpg" not in result.stderr
+    assert not out.exists() and not list(tmp_path.glob(".C.*"))  # no partial corpus
 
 
 def test_user_errors_exit_2_without_traceback(tmp_path):

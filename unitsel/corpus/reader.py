@@ -159,8 +159,8 @@ class Corpus:
                     + (", or upgrade unitsel" if version > SCHEMA_VERSION else ""))
             return cls(path, db, require_stats)
         except sqlite3.DatabaseError as error:
-            raise CorpusDamagedError(path, f"cannot read its index {INDEX_FILE} ({error})"
-                                     ) from None
+            raise CorpusDamagedError(
+                path, f"cannot read the corpus index {INDEX_FILE} ({error})") from None
         except UnitselError:
             raise
         except (KeyError, TypeError, ValueError) as error:  # a row that does not decode
