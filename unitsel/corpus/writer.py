@@ -15,6 +15,7 @@ import os
 import secrets
 import shutil
 import sqlite3
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -37,7 +38,7 @@ from unitsel.corpus.schema import (
     UnitClip,
 )
 from unitsel.errors import UnitselError
-from unitsel.files import describe_os_error, pid_alive
+from unitsel.files import STALE_AGE, describe_os_error, pid_alive
 from unitsel.text.inventory import get_language
 
 _BUILD_MARK = "BUILDING"  # present only in a temporary directory while a build writes it
@@ -51,10 +52,21 @@ def _temp_name(output: Path, kind: str) -> Path:
     return output.parent / f".{output.name}.{kind}-{secrets.token_hex(4)}"
 
 
+def _untouched_for(folder: Path, seconds: float) -> bool:
+    """Whether nothing in ``folder`` was written for ``seconds``."""
+    try:
+        newest = max(p.stat().st_mtime for p in [folder, *folder.iterdir()])
+    except (OSError, ValueError):
+        return False
+    return time.time() - newest > seconds
+
+
 def recover_interrupted(output: Path) -> list[str]:
     """Tidy what an interrupted build left next to ``output``; return what was done.
 
-    Temporary build directories whose builder is no longer running are deleted. If a build was
+    Temporary build directories whose builder is no longer running (its PID, in the
+    directory's ``BUILDING`` mark, is dead, or alive but nothing was written for
+    :data:`unitsel.files.STALE_AGE`) are deleted. If a build was
     killed between moving the old corpus aside and moving the new one in, the old corpus is moved
     back; an old corpus left behind after a completed swap is deleted.
     """
@@ -68,8 +80,8 @@ def recover_interrupted(output: Path) -> list[str]:
             pid = int(mark.read_text().split()[0])
         except (OSError, ValueError, IndexError):
             pid = -1
-        if pid > 0 and pid_alive(pid):
-            continue
+        if pid > 0 and pid_alive(pid) and not _untouched_for(tmp, STALE_AGE):
+            continue  # a build that runs (a live PID untouched for a day was reused)
         shutil.rmtree(tmp, ignore_errors=True)
         done.append(f"removed the temporary directory {tmp} of an interrupted build")
     for old in sorted(output.parent.glob(f".{output.name}.old-*")):

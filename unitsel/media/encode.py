@@ -406,9 +406,13 @@ def write_frames(
     """Write RGB frames as ``frame_000000.png, ...`` (and ``audio.wav``) into ``directory``.
 
     The folder is written under a temporary name next to it and renamed when complete; an
-    existing folder of frames from an earlier run is replaced.
+    existing folder of frames from an earlier run is replaced (through a symlink: the folder it
+    points to).
     """
     directory = check_frames_dir(directory)
+    shown = directory
+    if directory.is_symlink():  # replace the folder the link points to; the link stays
+        directory = Path(os.path.realpath(directory))
     clock = time.perf_counter()
     try:
         temporary = temporary_folder(directory)
@@ -451,7 +455,7 @@ def write_frames(
     finally:
         if temporary.exists():
             shutil.rmtree(temporary, ignore_errors=True)
-    return EncodeStats(count, count / float(fps), time.perf_counter() - clock, directory)
+    return EncodeStats(count, count / float(fps), time.perf_counter() - clock, shown)
 
 
 __all__ = [
