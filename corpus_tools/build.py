@@ -481,8 +481,6 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
             if status != "ok":
                 result.failures.append(BuildFailure(job.name, str(value)))
                 continue
-            if result.failures:  # measured only to list every failure: nothing is kept
-                continue
             track: RecordingTrack = value  # type: ignore[assignment]
             try:
                 _check_track(track, job)
@@ -490,6 +488,8 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
                 clips = unit_clips(utterance, track)
             except UnitselError as error:
                 result.failures.append(BuildFailure(job.name, str(error)))
+                continue
+            if result.failures:  # checked only to list every failure: nothing is kept
                 continue
             _absolute_paths(track)
             writer.add_recording(track, clips, alignment_path=str(job.alignment.absolute()))
