@@ -129,8 +129,8 @@ def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
 
 def write_stdout(text: str) -> None:
     """Write ``text`` to standard output and flush, every byte accounted for: a short write
-    (full disk, file-size limit) raises ``OSError`` here, where one large ``sys.stdout.write``
-    can lose the rest of the text silently."""
+    (full disk, file-size limit) raises ``UnitselError`` saying so, where one large
+    ``sys.stdout.write`` can lose the rest of the text silently."""
     sys.stdout.flush()
     try:
         fd = sys.stdout.fileno()
@@ -139,9 +139,15 @@ def write_stdout(text: str) -> None:
         sys.stdout.flush()
         return
     data = memoryview(text.encode(sys.stdout.encoding or "utf-8", errors="replace"))
-    while data:
-        written = os.write(fd, data)
-        data = data[written:]
+    try:
+        while data:
+            written = os.write(fd, data)
+            data = data[written:]
+    except BrokenPipeError:
+        raise
+    except OSError as error:
+        raise UnitselError(f"cannot write to standard output: {describe_os_error(error)}"
+                           ) from None
 
 
 def remove_stale_temporaries(path: Path) -> list[Path]:

@@ -183,9 +183,9 @@ def _run_build(args: argparse.Namespace) -> int:
     for note in result.notes:
         print(f"corpus-tools build: {note}", file=sys.stderr)
     verb = "extended" if args.append else "wrote"
-    print(f"{verb} {result.output}: {result.recordings} recording(s), {result.frames} frames "
-          f"({result.lost_frames} without a face), {result.units} units ({result.unusable} "
-          f"unusable, {result.short} shorter than a frame)")
+    write_stdout(f"{verb} {result.output}: {result.recordings} recording(s), {result.frames} "
+                 f"frames ({result.lost_frames} without a face), {result.units} units "
+                 f"({result.unusable} unusable, {result.short} shorter than a frame)\n")
     return 0
 
 

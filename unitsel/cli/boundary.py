@@ -77,7 +77,7 @@ def run_command(prog: str, args: argparse.Namespace, run: Callable[[argparse.Nam
         _silence_stdout()
         return 0
     except OSError as error:
-        if error.filename is None and not sys.stdout.closed and _stdout_failed(error):
+        if error.filename is None and _stdout_failed(error):
             _silence_stdout()
             _print_error(prefix, f"cannot write to standard output: {describe_os_error(error)}")
         else:
@@ -98,8 +98,15 @@ def run_command(prog: str, args: argparse.Namespace, run: Callable[[argparse.Nam
 
 
 def _stdout_failed(error: OSError) -> bool:
-    """Whether an ``OSError`` without a file name came from writing standard output."""
-    return error.errno in DISK_ERRORS or error.errno in (errno.EIO, errno.EBADF)
+    """Whether an ``OSError`` without a file name came from writing standard output (a
+    ``print`` whose buffer could not be written): then flushing it fails again."""
+    if error.errno not in DISK_ERRORS and error.errno not in (errno.EIO, errno.EBADF):
+        return False
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        return True
+    return False
 
 
 __all__ = ["EXIT_BUG", "EXIT_USER_ERROR", "MAX_LINE", "run_command"]

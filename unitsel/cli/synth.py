@@ -15,6 +15,7 @@ from pathlib import Path
 
 from unitsel.cli.cues import add_cue_arguments, check_requested_cues, write_requested_cues
 from unitsel.errors import UnitselError
+from unitsel.files import write_stdout
 
 #: Most frames each side of a join that ``--morph-frames`` may ask for.
 MAX_MORPH_FRAMES = 50
@@ -173,10 +174,12 @@ def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> 
     # the video or cues may go to standard output: then the summary goes to stderr
     to_stdout = any(str(p) in ("-", "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1")
                     for p in [args.output, *(getattr(args, "cues", None) or [])])
-    report = sys.stderr if to_stdout else sys.stdout
-    print(f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}", file=report)
-    for path in written:
-        print(f"cues -> {path}", file=report)
+    lines = [f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}",
+             *(f"cues -> {path}" for path in written)]
+    if to_stdout:
+        print("\n".join(lines), file=sys.stderr)
+    else:
+        write_stdout("\n".join(lines) + "\n")
     return 0
 
 
