@@ -1,21 +1,24 @@
 """The ``unitsel`` command line.
 
 Subcommands are small functions over the library API. A mistake in the user's input raises a
-:class:`~unitsel.errors.UnitselError`; :func:`main` prints its message (no traceback) and exits 2.
+:class:`~unitsel.errors.UnitselError`; :func:`main` runs every subcommand inside the error
+boundary of :mod:`unitsel.cli.boundary` (one ``error:`` line and exit 2 for the user's input or
+environment, a traceback and a request for a report for a bug).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from unitsel import __version__
+from unitsel.cli.boundary import run_command
 from unitsel.cli.synth import add_synth_command
 from unitsel.errors import UnitselError
+from unitsel.files import check_output_file, write_stdout
 from unitsel.text.utterance import Utterance
 
 SAMPLE_SENTENCE = "你好，欢迎使用视觉语音合成。"
@@ -59,6 +62,8 @@ def _utterance_from_args(args: argparse.Namespace) -> Utterance:
 
 
 def _run_units(args: argparse.Namespace) -> int:
+    if args.output:
+        check_output_file(args.output, "units")
     utterance = _utterance_from_args(args)
     if args.format == "table":
         _emit(args.output, utterance.describe() + "\n")
@@ -73,7 +78,7 @@ def _run_units(args: argparse.Namespace) -> int:
             with tempfile.TemporaryDirectory() as d:
                 tmp = Path(d) / "units.TextGrid"
                 write_textgrid(utterance, tmp)
-                sys.stdout.write(tmp.read_text(encoding="utf-8"))
+                write_stdout(tmp.read_text(encoding="utf-8"))
     return 0
 
 
@@ -81,15 +86,15 @@ def _emit(output: str | None, text: str) -> None:
     if output:
         _atomic_write(Path(output), lambda tmp: tmp.write_text(text, encoding="utf-8"))
     else:
-        sys.stdout.write(text)
+        write_stdout(text)
 
 
 def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Write through a temporary file in the same folder and rename when complete."""
-    if path.parent and not path.parent.exists():
-        raise UnitselError(f"{path}: the folder {path.parent} does not exist")
+    """Write through a temporary file beside the target and rename when complete (a symlink's
+    target; FIFOs, devices and ``-`` are written directly: ``unitsel.files``)."""
     from unitsel.files import write_atomically
 
+    check_output_file(path, "output")
     try:
         write_atomically(path, write)
     except OSError as error:
@@ -144,6 +149,8 @@ def _run_select(args: argparse.Namespace) -> int:
         raise UnitselError("give either TEXT or --alignment FILE, not both")
     if not args.alignment and args.text is None:
         raise UnitselError("give a TEXT to select clips for (or --alignment FILE)")
+    if args.output:
+        check_output_file(args.output, "selection")
     with Corpus.open(args.corpus) as corpus:
         lang = args.lang or corpus.language
         if args.alignment:
@@ -220,13 +227,4 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "run", None):
         parser.print_help()
         return 2
-    try:
-        return args.run(args)
-    except UnitselError as error:
-        print(f"unitsel {args.command}: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("unitsel: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        return 0
+    return run_command("unitsel", args, args.run)

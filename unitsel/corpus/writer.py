@@ -15,6 +15,7 @@ import os
 import secrets
 import shutil
 import sqlite3
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,7 @@ from unitsel.corpus.schema import (
     UnitClip,
 )
 from unitsel.errors import UnitselError
+from unitsel.files import STALE_AGE, describe_os_error, pid_alive
 from unitsel.text.inventory import get_language
 
 _BUILD_MARK = "BUILDING"  # present only in a temporary directory while a build writes it
@@ -50,20 +52,21 @@ def _temp_name(output: Path, kind: str) -> Path:
     return output.parent / f".{output.name}.{kind}-{secrets.token_hex(4)}"
 
 
-def _pid_alive(pid: int) -> bool:
+def _untouched_for(folder: Path, seconds: float) -> bool:
+    """Whether nothing in ``folder`` was written for ``seconds``."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        newest = max(p.stat().st_mtime for p in [folder, *folder.iterdir()])
+    except (OSError, ValueError):
         return False
-    except PermissionError:
-        return True
-    return True
+    return time.time() - newest > seconds
 
 
 def recover_interrupted(output: Path) -> list[str]:
     """Tidy what an interrupted build left next to ``output``; return what was done.
 
-    Temporary build directories whose builder is no longer running are deleted. If a build was
+    Temporary build directories whose builder is no longer running (its PID, in the
+    directory's ``BUILDING`` mark, is dead, or alive but nothing was written for
+    :data:`unitsel.files.STALE_AGE`) are deleted. If a build was
     killed between moving the old corpus aside and moving the new one in, the old corpus is moved
     back; an old corpus left behind after a completed swap is deleted.
     """
@@ -77,11 +80,15 @@ def recover_interrupted(output: Path) -> list[str]:
             pid = int(mark.read_text().split()[0])
         except (OSError, ValueError, IndexError):
             pid = -1
-        if pid > 0 and _pid_alive(pid):
-            continue
+        if pid > 0 and pid_alive(pid) and not _untouched_for(tmp, STALE_AGE):
+            continue  # a build that runs (a live PID untouched for a day was reused)
         shutil.rmtree(tmp, ignore_errors=True)
         done.append(f"removed the temporary directory {tmp} of an interrupted build")
     for old in sorted(output.parent.glob(f".{output.name}.old-*")):
+        if old.is_symlink():  # a link that a build of an older unitsel moved aside
+            old.unlink(missing_ok=True)
+            done.append(f"removed {old}, a link left over from a replaced corpus")
+            continue
         if not output.exists() and (old / INDEX_FILE).exists():
             os.replace(old, output)
             done.append(f"restored {output} from {old} (a build was interrupted while "
@@ -115,17 +122,22 @@ class CorpusWriter:
         Start from a copy of the existing corpus at ``output`` and add recordings to it.
 
     Use as a context manager: leaving the block with an exception deletes the temporary
-    directory and leaves ``output`` untouched.
+    directory and leaves ``output`` untouched. An ``output`` that is a symlink is followed:
+    the corpus is written beside the folder it points to and replaces it, the link stays.
     """
 
     def __init__(self, output: Path | str, language: str, patch_shape: tuple[int, int],
                  patch_geometry: Mapping | None = None, append: bool = False):
         self.output = Path(output)
+        self.notes: list[str] = []
+        if self.output.is_symlink():  # replace the corpus where the link points
+            self.notes += recover_interrupted(self.output)
+            self.output = Path(os.path.realpath(self.output))
         self.language = get_language(language).code
         self.patch_shape = (int(patch_shape[0]), int(patch_shape[1]))
         self.patch_geometry = dict(patch_geometry or {})
         self.append = append
-        self.notes = recover_interrupted(self.output)
+        self.notes += recover_interrupted(self.output)
         if not self.output.parent.is_dir():
             raise UnitselError(f"{self.output}: the folder {self.output.parent} does not exist")
         empty_dir = self.output.is_dir() and not any(self.output.iterdir())
@@ -137,8 +149,13 @@ class CorpusWriter:
             raise UnitselError(f"{self.output}: no corpus to append to; build it first "
                                "(without --append)")
         self.tmp = _temp_name(self.output, "tmp")
-        self.tmp.mkdir()
-        (self.tmp / _BUILD_MARK).write_text(f"{os.getpid()}\n")
+        try:
+            self.tmp.mkdir()
+            (self.tmp / _BUILD_MARK).write_text(f"{os.getpid()}\n")
+        except OSError as error:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            raise UnitselError(f"{self.output}: cannot write a corpus in the folder "
+                               f"{self.output.parent} ({describe_os_error(error)})") from None
         try:
             if append:
                 self._start_from_existing()
