@@ -54,10 +54,13 @@ MAX_UNRELIABLE_SHARE = 0.5
 
 @dataclass(frozen=True)
 class RecordingJob:
-    """One recording to index: the video and its alignment."""
+    """One recording to index: the video and its alignment (``speaker``/``tier``: which tiers
+    of a TextGrid to read, as for :func:`unitsel.alignment.read_alignment`)."""
 
     video: Path
     alignment: Path
+    speaker: str | None = None
+    tier: str | None = None
 
     @property
     def name(self) -> str:
@@ -188,7 +191,7 @@ def read_recording_alignment(job: RecordingJob, language: str) -> Utterance:
 
     if not job.alignment.is_file():
         raise AlignmentError("no such alignment file", path=str(job.alignment))
-    utterance = read_alignment(job.alignment, language)
+    utterance = read_alignment(job.alignment, language, speaker=job.speaker, tier=job.tier)
     if not len(utterance):
         raise AlignmentError("the alignment has no units", path=str(job.alignment))
     try:

@@ -19,12 +19,14 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from corpus_tools.cli.align import add_align_command
 from corpus_tools.cli.demo import add_demo_corpus_command
 from corpus_tools.cli.design import add_design_command
 from unitsel import __version__
+from unitsel.cli.synth import add_tier_arguments
 from unitsel.errors import UnitselError
 
 #: Exit status of a build that wrote a corpus but skipped some recordings.
@@ -56,6 +58,7 @@ def _add_build(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    "built-in aligner makes the alignment (kept in CORPUS.alignments/)")
     p.add_argument("--lang", required=True, choices=("zh", "en"),
                    help="language of the recordings")
+    add_tier_arguments(p)
     p.add_argument("-o", "--output", required=True, metavar="CORPUS",
                    help="corpus directory to write")
     p.add_argument("--workers", type=int, default=1, metavar="N",
@@ -139,11 +142,16 @@ def _run_build(args: argparse.Namespace) -> int:
 
     if args.transcript and args.alignment:
         raise UnitselError("give each VIDEO either --alignment or --transcript, not a mix")
+    if args.transcript and (args.speaker is not None or args.tier is not None):
+        raise UnitselError("--speaker and --tier choose tiers of the --alignment files; with "
+                           "--transcript the aligner writes one speaker's tiers")
     if args.transcript:
         jobs, failures = aligned_jobs(args.inputs, args.transcript, args.lang,
                                       Path(args.output))
     else:
         jobs, failures = jobs_from_args(args.inputs, args.alignment)
+        if args.speaker is not None or args.tier is not None:
+            jobs = [replace(job, speaker=args.speaker, tier=args.tier) for job in jobs]
     if args.workers < 1:
         raise UnitselError(f"--workers must be at least 1, got {args.workers}")
     result = build_corpus(jobs, args.lang, Path(args.output), workers=args.workers,

@@ -38,6 +38,7 @@ from unitsel.export.rhubarb_shapes import (
     ShapeCue,
     centisecond_timeline,
     parse_rule,
+    rhubarb_cues,
     rule_for,
     shape_timeline,
 )
@@ -72,8 +73,7 @@ def make_track(items, language="zh", fps=25.0, mouth=None, n_frames=None) -> Mou
 
 
 def timeline_of(track: MouthTrack) -> list[tuple[float, float, str]]:
-    return [(c.start, c.end, c.shape)
-            for c in centisecond_timeline(shape_timeline(track), track.duration)]
+    return [(c.start, c.end, c.shape) for c in rhubarb_cues(track)]
 
 
 def read_json(path: Path) -> list[tuple[float, float, str]]:
@@ -193,7 +193,7 @@ def test_extended_shapes_fall_back_to_basic_shapes():
     # Rhubarb's getBasicShape: G -> A, H -> C, X -> A.
     assert [c.shape for c in shape_timeline(track, "")] == ["A", "D", "C", "D", "A"]
     assert [c.shape for c in shape_timeline(track, "x")] == ["X", "A", "D", "C", "D", "X"]
-    with pytest.raises(UnitselError, match="subset of 'GHX'"):
+    with pytest.raises(UnitselError, match="'Q' is not a Rhubarb mouth shape"):
         shape_timeline(track, "GQ")
 
 
@@ -214,20 +214,22 @@ def test_repeated_shapes_merge(tmp_path):
 
 def test_tsv_xml_and_json_hold_the_same_cues(tmp_path):
     track = make_track([("sil", 0, 0.25), ("n", 0.25, 0.325), ("i", 0.325, 0.49),
-                        ("h", 0.49, 0.565), ("ao", 0.565, 0.75), ("sil", 0.75, 0.9498)])
+                        ("h", 0.49, 0.565), ("ao", 0.565, 0.75), ("sil", 0.75, 0.9498)],
+                       fps=30.0)  # 29 frames: the video lasts 0.9667 s
     expected = timeline_of(track)
     for name in ("rhubarb-tsv", "rhubarb-json", "rhubarb-xml"):
         export_cues(track, tmp_path / f"out-{name}", name, sound_file="speech.wav")
     assert read_json(tmp_path / "out-rhubarb-json") == expected
     assert read_tsv(tmp_path / "out-rhubarb-tsv") == expected
     assert read_xml(tmp_path / "out-rhubarb-xml") == expected
-    assert expected[0][0] == 0.0 and expected[-1][1] == 0.94  # duration truncated to 0.01 s
+    # the video's duration truncated to 0.01 s
+    assert expected[0][0] == 0.0 and expected[-1][1] == 0.96
     # TSV ends with the end time and the idle shape; XML metadata like JSON's.
-    assert (tmp_path / "out-rhubarb-tsv").read_text().endswith("0.94\tX\n")
+    assert (tmp_path / "out-rhubarb-tsv").read_text().endswith("0.96\tX\n")
     meta = ET.parse(tmp_path / "out-rhubarb-xml").getroot().find("metadata")
     assert meta.find("soundFile").text == os.path.abspath("speech.wav")
-    assert meta.find("duration").text == "0.94"
-    check_rhubarb_json(tmp_path / "out-rhubarb-json", track.duration, "speech.wav")
+    assert meta.find("duration").text == "0.96"
+    check_rhubarb_json(tmp_path / "out-rhubarb-json", track.media_duration, "speech.wav")
 
 
 def test_gaps_become_idle_and_cues_round_to_centiseconds(tmp_path):
@@ -236,10 +238,11 @@ def test_gaps_become_idle_and_cues_round_to_centiseconds(tmp_path):
     track = MouthTrack("zh", 25.0, mouth_cues, np.repeat(NEUTRAL[None], 28, 0),
                        np.zeros((28, 3)))
     export_cues(track, tmp_path / "gaps.json")
-    cues = check_rhubarb_json(tmp_path / "gaps.json", 1.1)
-    # The 3 ms "i" vanishes at 0.01 s resolution and the two "a" join.
+    cues = check_rhubarb_json(tmp_path / "gaps.json", 1.12)
+    # The 3 ms "i" vanishes at 0.01 s resolution and the two "a" join; the video's last frame
+    # (28 frames: 1.12 s) after the cues is idle.
     assert [(c["start"], c["end"], c["value"]) for c in cues] == [
-        (0.0, 0.3, "X"), (0.3, 0.5, "A"), (0.5, 0.7, "X"), (0.7, 1.1, "D")]
+        (0.0, 0.3, "X"), (0.3, 0.5, "A"), (0.5, 0.7, "X"), (0.7, 1.1, "D"), (1.1, 1.12, "X")]
 
 
 def test_empty_track_gives_rhubarbs_dummy_cue(tmp_path):
@@ -463,7 +466,7 @@ def test_every_format_from_a_real_utterance(tmp_path, text, language):
     written = {name: export_cues(track, tmp_path / f"out{e.suffix}", sound_file="a.wav")
                for name, e in EXPORTERS.items() if name != "opentoonz-dat"}
     assert {exporter_for_path(path).name for path in written.values()} == set(written)
-    cues = check_rhubarb_json(written["rhubarb-json"], utterance.end, "a.wav")
+    cues = check_rhubarb_json(written["rhubarb-json"], track.media_duration, "a.wav")
     assert read_tsv(written["rhubarb-tsv"]) == read_xml(written["rhubarb-xml"]) == [
         (c["start"], c["end"], c["value"]) for c in cues]
     shapes = {c["value"] for c in cues}

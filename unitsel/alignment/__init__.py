@@ -66,7 +66,8 @@ def _by_suffix(path: Path) -> AlignmentFormat | None:
     return next((f for f in FORMATS if suffix in f.suffixes), None)
 
 
-def read_alignment(path: str | Path, language: str, format: str | None = None) -> Utterance:
+def read_alignment(path: str | Path, language: str, format: str | None = None, *,
+                   speaker: str | None = None, tier: str | None = None) -> Utterance:
     """Read an alignment file into an :class:`~unitsel.Utterance`.
 
     Parameters
@@ -76,6 +77,10 @@ def read_alignment(path: str | Path, language: str, format: str | None = None) -
     format : str, optional
         A name from :func:`format_names`; otherwise chosen by the file's suffix, else by its
         content.
+    speaker : str, optional
+        TextGrid only: the speaker of an MFA multi-speaker file (its ``SPEAKER - phones`` tier).
+    tier : str, optional
+        TextGrid only: the name of the phone tier.
 
     Raises
     ------
@@ -114,6 +119,12 @@ def read_alignment(path: str | Path, language: str, format: str | None = None) -
         raise AlignmentError(f"cannot tell the alignment format from the suffix "
                              f"{path.suffix or '(none)'!r} or the content; known formats: "
                              f"{_known()}; rename the file or pass format=...", source)
+    if speaker is not None or tier is not None:
+        if not isinstance(fmt, TextGridFormat):
+            raise AlignmentError(f"--speaker and --tier choose tiers of a TextGrid; this is a "
+                                 f"{fmt.name} file, which has one speaker and no tiers", source)
+        fmt = TextGridFormat(phone_tier=tier, word_tier=fmt.word_tier, phone_set=fmt.phone_set,
+                             speaker=speaker)
     return fmt.read(path, language)
 
 

@@ -4,9 +4,12 @@ Reading
     Long and short text formats, UTF-8 or UTF-16 (with or without a byte-order mark), parsed
     by praatio's TextGrid parser in file order so that the order of intervals can be checked.
     The phone tier is the interval tier named ``phones`` (case-insensitive; MFA's
-    multi-speaker ``NAME - phones`` too), else the only interval tier; a tier named ``words``
-    (or ``NAME - words``), if any, gives :attr:`Utterance.words` (its silence intervals are
-    not words) and each unit's ``word`` is the word holding the unit's midpoint. Labels are
+    multi-speaker ``NAME - phones`` too), else the only interval tier; with several speakers
+    (MFA's ``KY25A - phones``, ``IVR - phones``, ...) the ``speaker`` chooses (``--speaker``;
+    the error lists them), and ``phone_tier`` names any tier (``--tier``). A tier named
+    ``words`` (or the speaker's ``NAME - words``), if any, gives :attr:`Utterance.words`
+    (its silence intervals are not words) and each unit's ``word`` is the word holding the
+    unit's midpoint. Labels are
     mapped by :mod:`unitsel.alignment.intervals` (pinyin or MFA IPA for Mandarin, ARPAbet or
     MFA IPA for English). Gaps between intervals, and from the tier's start to the first interval
     and from the last interval to the tier's end, are silence. Intervals out of order or
@@ -53,6 +56,9 @@ class TextGridFormat(AlignmentFormat):
     ----------
     phone_tier, word_tier : str, optional
         Tier names to use instead of the automatic choice (case-insensitive).
+    speaker : str, optional
+        In an MFA multi-speaker TextGrid, the speaker whose ``SPEAKER - phones`` and
+        ``SPEAKER - words`` tiers to read (case-insensitive).
     phone_set : {"auto", "pinyin", "ipa"}
         Mandarin label convention (see :mod:`unitsel.text.phones_zh`).
     text_format : {"long", "short"}
@@ -63,13 +69,15 @@ class TextGridFormat(AlignmentFormat):
     suffixes = (".textgrid",)
 
     def __init__(self, phone_tier: str | None = None, word_tier: str | None = None,
-                 phone_set: str = "auto", text_format: Literal["long", "short"] = "long"):
+                 phone_set: str = "auto", text_format: Literal["long", "short"] = "long",
+                 speaker: str | None = None):
         if phone_set not in PHONE_SETS:
             raise ValueError(f"unknown phone set {phone_set!r}: use one of {', '.join(PHONE_SETS)}")
         if text_format not in ("long", "short"):
             raise ValueError(f"text_format must be 'long' or 'short', not {text_format!r}")
         self.phone_tier = phone_tier
         self.word_tier = word_tier
+        self.speaker = speaker
         self.phone_set = phone_set
         self.text_format = text_format
 
@@ -92,7 +100,8 @@ class TextGridFormat(AlignmentFormat):
         inventory = get_language(language)
         tiers = _parse_tiers(path)
         interval_tiers = [t for t in tiers if t["class"] == _INTERVAL_TIER]
-        phone_tier = _choose_phone_tier(interval_tiers, tiers, self.phone_tier, source)
+        phone_tier = _choose_phone_tier(interval_tiers, tiers, self.phone_tier, source,
+                                        self.speaker)
         word_tier = _choose_word_tier(interval_tiers, phone_tier, self.word_tier, source)
 
         words: list[Word] = []
@@ -283,27 +292,46 @@ def _matches(name: str, wanted: str) -> bool:
     return name == wanted or re.fullmatch(rf".+\s-\s{wanted}", name) is not None
 
 
+def speakers(tiers: list[dict]) -> list[str]:
+    """Speakers of an MFA multi-speaker TextGrid: the NAME of each ``NAME - phones`` tier."""
+    found = []
+    for tier in tiers:
+        m = re.fullmatch(rf"(.+?)\s-\s{PHONE_TIER}", tier["name"].strip(), re.IGNORECASE)
+        if m and tier["class"] == _INTERVAL_TIER:
+            found.append(m.group(1))
+    return found
+
+
 def _choose_phone_tier(interval_tiers: list[dict], tiers: list[dict], wanted: str | None,
-                       source: str) -> dict:
+                       source: str, speaker: str | None = None) -> dict:
     if wanted is not None:
         found = [t for t in interval_tiers if t["name"].strip().lower() == wanted.lower()]
         if not found:
             raise AlignmentError(f"no interval tier named {wanted!r}; the file has the tiers "
                                  f"{_tier_list(tiers)}", source, wanted)
         return found[0]
+    names = speakers(interval_tiers)
+    if speaker is not None:
+        tier_name = f"{speaker.strip()} - {PHONE_TIER}".lower()
+        found = [t for t in interval_tiers if t["name"].strip().lower() == tier_name]
+        if not found:
+            listed = ", ".join(repr(n) for n in names) or "none (no 'NAME - phones' tiers)"
+            raise AlignmentError(f"no speaker {speaker!r}; the speakers are {listed}", source)
+        return found[0]
     named = [t for t in interval_tiers if _matches(t["name"], PHONE_TIER)]
     if len(named) == 1:
         return named[0]
     if len(named) > 1:
         raise AlignmentError(
-            f"several phone tiers ({', '.join(repr(t['name']) for t in named)}); one utterance "
-            "has one speaker: split the file, or choose a tier with TextGridFormat(phone_tier=...)",
-            source, PHONE_TIER)
+            f"several speakers ({', '.join(repr(n) for n in names)}); one utterance has one "
+            "speaker: choose one with --speaker NAME (Python: speaker=NAME), or a tier with "
+            "--tier NAME", source, PHONE_TIER)
     if len(interval_tiers) == 1:
         return interval_tiers[0]
     raise AlignmentError(
         f"no tier named {PHONE_TIER!r} and not exactly one interval tier (the file has "
-        f"{_tier_list(tiers)}); rename the tier with the phone labels to {PHONE_TIER!r}",
+        f"{_tier_list(tiers)}); rename the tier with the phone labels to {PHONE_TIER!r}, or "
+        "choose it with --tier NAME (Python: phone_tier=NAME)",
         source, PHONE_TIER)
 
 
@@ -326,4 +354,4 @@ def _choose_word_tier(interval_tiers: list[dict], phone_tier: dict, wanted: str 
     return named[0] if len(named) == 1 else None
 
 
-__all__ = ["PHONE_TIER", "WORD_TIER", "TextGridFormat", "write_textgrid"]
+__all__ = ["PHONE_TIER", "WORD_TIER", "TextGridFormat", "speakers", "write_textgrid"]

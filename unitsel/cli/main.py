@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from unitsel import __version__
-from unitsel.cli.synth import add_synth_command
+from unitsel.cli.synth import add_synth_command, add_tier_arguments, check_tier_arguments
 from unitsel.errors import UnitselError
 from unitsel.text.utterance import Utterance
 
@@ -30,24 +30,27 @@ def _add_units(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("text", nargs="?", help="Mandarin (Hanzi or tone-numbered pinyin) or English")
     p.add_argument("--alignment", metavar="FILE", help="read units from an alignment instead")
+    add_tier_arguments(p)
     p.add_argument("--lang", choices=("zh", "en"), default=None,
                    help="language (default: zh; en for GRID .align files)")
     p.add_argument("--rate", type=float, default=1.0,
                    help="speaking-rate factor for text input (2 = twice as fast)")
     p.add_argument("--format", choices=("table", "json", "textgrid"), default="table")
-    p.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="write here instead of stdout ('-': stdout; a FIFO is written in place)")
     p.set_defaults(run=_run_units)
 
 
 def _utterance_from_args(args: argparse.Namespace) -> Utterance:
     if args.alignment and args.text:
         raise UnitselError("give either TEXT or --alignment FILE, not both")
+    check_tier_arguments(args)
     if args.alignment:
         from unitsel.alignment import read_alignment
 
         # GRID .align files are English by definition; everything else defaults to Mandarin.
         lang = args.lang or ("en" if str(args.alignment).lower().endswith(".align") else "zh")
-        return read_alignment(args.alignment, lang)
+        return read_alignment(args.alignment, lang, speaker=args.speaker, tier=args.tier)
     if args.text is None:
         raise UnitselError("give a TEXT to convert (or --alignment FILE); "
                            f"for example: unitsel units \"{SAMPLE_SENTENCE}\"")
@@ -113,6 +116,7 @@ def _add_select(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-c", "--corpus", required=True, metavar="CORPUS",
                    help="corpus directory (written by `corpus-tools build`)")
     p.add_argument("--alignment", metavar="FILE", help="read the target units from an alignment")
+    add_tier_arguments(p)
     p.add_argument("--lang", choices=("zh", "en"), default=None,
                    help="language of the input (default: the corpus's)")
     add_search_weights(p)
@@ -144,12 +148,14 @@ def _run_select(args: argparse.Namespace) -> int:
         raise UnitselError("give either TEXT or --alignment FILE, not both")
     if not args.alignment and args.text is None:
         raise UnitselError("give a TEXT to select clips for (or --alignment FILE)")
+    check_tier_arguments(args)
     with Corpus.open(args.corpus) as corpus:
         lang = args.lang or corpus.language
         if args.alignment:
             from unitsel.alignment import read_alignment
 
-            utterance = read_alignment(args.alignment, lang)
+            utterance = read_alignment(args.alignment, lang, speaker=args.speaker,
+                                       tier=args.tier)
         else:
             from unitsel.text import text_to_utterance
 

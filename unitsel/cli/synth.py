@@ -4,7 +4,8 @@ Registered on the ``unitsel`` command by :func:`add_synth_command`.
 
 Cues
     The result's mouth track (``result.cues``, a :class:`unitsel.export.track.MouthTrack`) is
-    written by the ``--cues`` options of :mod:`unitsel.cli.cues` after the video is saved.
+    written by the ``--cues`` options of :mod:`unitsel.cli.cues` after the video is saved; the
+    options are checked with the others before any work.
 """
 
 from __future__ import annotations
@@ -13,7 +14,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from unitsel.cli.cues import add_cue_arguments, write_requested_cues
+from unitsel.cli.cues import (
+    add_cue_arguments,
+    check_cue_arguments,
+    cues_to_stdout,
+    write_requested_cues,
+)
 from unitsel.errors import UnitselError
 
 
@@ -26,6 +32,24 @@ def add_search_weights(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--beta", type=float, default=DEFAULT_BETA,
                         help="weight of the trajectory-guide term, >= 0 (0: the seed's cost; "
                         f"default {DEFAULT_BETA})")
+
+
+def add_tier_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--speaker NAME`` and ``--tier NAME`` (which tiers of a TextGrid alignment to read)."""
+    parser.add_argument("--speaker", metavar="NAME", default=None,
+                        help="in a multi-speaker TextGrid (MFA's 'NAME - phones' tiers), the "
+                        "speaker to read")
+    parser.add_argument("--tier", metavar="NAME", default=None,
+                        help="the TextGrid tier with the phone labels (default: 'phones', "
+                        "else the only interval tier)")
+
+
+def check_tier_arguments(args: argparse.Namespace) -> None:
+    """``--speaker``/``--tier`` need an ``--alignment`` (checked before any work)."""
+    for flag in ("speaker", "tier"):
+        if getattr(args, flag, None) is not None and not getattr(args, "alignment", None):
+            raise UnitselError(f"--{flag} chooses tiers of the --alignment FILE: give one "
+                               "(a TextGrid)")
 
 
 def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -51,6 +75,7 @@ def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
                    help="timed units to follow (TextGrid, .lab, .json, GRID .align)")
     p.add_argument("--audio", metavar="FILE",
                    help="sound to mux: wav, mp3, flac, or a video's audio track")
+    add_tier_arguments(p)
     p.add_argument("--fit-audio", action="store_true",
                    help="pad or trim audio much shorter or longer than the alignment "
                    "(otherwise an error)")
@@ -131,10 +156,12 @@ def check_synth_args(args: argparse.Namespace) -> None:
         raise UnitselError(f"--alpha must be in [0, 1], got {args.alpha}")
     if not args.beta >= 0.0:
         raise UnitselError(f"--beta must be 0 or more, got {args.beta}")
+    check_tier_arguments(args)
     if args.output:
         check_video_path(args.output)
     else:
         check_frames_dir(args.frames)
+    check_cue_arguments(args)
 
 
 def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> int:
@@ -146,7 +173,7 @@ def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> 
     return a :class:`~unitsel.synthesis.result.VideoResult`, all that is used here.
     """
     result = synthesizer.synthesize(
-        text=args.text, alignment=getattr(args, "alignment", None),
+        text=args.text, **_alignment_input(synthesizer, args),
         audio=getattr(args, "audio", None), lang=args.lang, no_audio=args.no_audio,
         fit_audio=getattr(args, "fit_audio", False), rate=args.rate)
     for note in result.notes:
@@ -159,10 +186,24 @@ def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> 
         if bar is not None:
             bar.close()
     written = write_requested_cues(args, result.cues)
-    print(f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}")
+    # with --cues - stdout holds the cues alone
+    report = sys.stderr if cues_to_stdout(args) else sys.stdout
+    print(f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}", file=report)
     for path in written:
-        print(f"cues -> {path}")
+        print(f"cues -> {'stdout' if str(path) == '-' else path}", file=report)
     return 0
+
+
+def _alignment_input(synthesizer, args: argparse.Namespace) -> dict:
+    """``alignment=FILE`` for ``synthesize``, or the units read with ``--speaker``/``--tier``."""
+    path = getattr(args, "alignment", None)
+    speaker, tier = getattr(args, "speaker", None), getattr(args, "tier", None)
+    if path is None or (speaker is None and tier is None):
+        return {"alignment": path}
+    from unitsel.synthesis.inputs import read_checked_alignment
+
+    lang = args.lang or getattr(synthesizer, "lang", None) or synthesizer.corpus.language
+    return {"utterance": read_checked_alignment(path, lang, speaker=speaker, tier=tier)}
 
 
 def _progress(total: int, quiet: bool):
@@ -174,5 +215,6 @@ def _progress(total: int, quiet: bool):
                 dynamic_ncols=True, disable=None, leave=False)
 
 
-__all__ = ["add_search_weights", "add_synth_command", "check_synth_args", "run",
+__all__ = ["add_search_weights", "add_synth_command", "add_tier_arguments", "check_synth_args",
+           "check_tier_arguments", "run",
            "synthesize_and_save", "synthesize_from_corpus"]

@@ -21,8 +21,11 @@ The Rhubarb-style formats share the unit → mouth-shape map of
 file's suffix (the longest that matches; ``.dat`` means ``moho-dat``). Adding a format is adding
 one module and listing an instance in :data:`EXPORTERS`.
 
-The command-line options (``--cues FILE``, ``--cues-format NAME``) live in
-:mod:`unitsel.cli.cues`.
+The user's choices (Rhubarb's ``--extendedShapes``, ``--datFrameRate``, ``--datUsePrestonBlair``)
+are a :class:`~unitsel.export.options.CueOptions`. Where the text goes (``-`` for stdout, a FIFO
+or device written in place, a regular file atomically) is :mod:`~unitsel.export.output`'s.
+The command-line options (``--cues FILE``, ``--cues-format NAME``, ``--extended-shapes``, ...)
+live in :mod:`unitsel.cli.cues`.
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ from unitsel.export.cues import cues_from_utterance, frame_cues
 from unitsel.export.fap import FapExporter
 from unitsel.export.lip_csv import LipCsvExporter
 from unitsel.export.moho_dat import MohoDatExporter, OpenToonzDatExporter
+from unitsel.export.options import CueOptions
+from unitsel.export.output import check_output_path, is_stdout, write_output
 from unitsel.export.rhubarb_json import RhubarbJsonExporter
 from unitsel.export.rhubarb_tsv import RhubarbTsvExporter
 from unitsel.export.rhubarb_xml import RhubarbXmlExporter
@@ -83,6 +88,9 @@ def exporter_for_path(path: str | os.PathLike) -> Exporter:
     UnitselError
         When no suffix matches, listing the known formats.
     """
+    if is_stdout(path):
+        raise UnitselError(f"-: standard output has no suffix to tell the cue format; name it "
+                           f"(--cues-format): {known_formats()}")
     name = Path(path).name.lower()
     matches = [e for e in EXPORTERS.values() if name.endswith(e.suffix)]
     if not matches:
@@ -93,9 +101,11 @@ def exporter_for_path(path: str | os.PathLike) -> Exporter:
 
 
 def export_cues(track: MouthTrack, path: str | os.PathLike, format: str | None = None, *,
-                sound_file: str | os.PathLike | None = None) -> Path:
+                sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> Path:
     """Write ``track`` to ``path`` in ``format`` (a name from :func:`exporter_names`), else in
-    the format of the file's suffix; atomically.
+    the format of the file's suffix (``-``, stdout, needs ``format``); a regular file
+    atomically.
 
     Parameters
     ----------
@@ -105,6 +115,8 @@ def export_cues(track: MouthTrack, path: str | os.PathLike, format: str | None =
     sound_file : str or PathLike, optional
         The audio the cues belong to (recorded by the Rhubarb JSON/XML metadata, names the FAP
         header).
+    options : CueOptions, optional
+        Extended shapes and .dat settings (default Rhubarb's: GHX; the track's frame rate).
 
     Returns
     -------
@@ -118,15 +130,17 @@ def export_cues(track: MouthTrack, path: str | os.PathLike, format: str | None =
         file that cannot be written.
     """
     exporter = get_exporter(format) if format is not None else exporter_for_path(path)
-    exporter.export(track, path, sound_file=sound_file)
+    exporter.export(track, path, sound_file=sound_file, options=options)
     return Path(path)
 
 
 __all__ = [
     "EXPORTERS",
+    "CueOptions",
     "Exporter",
     "MouthCue",
     "MouthTrack",
+    "check_output_path",
     "check_track",
     "cues_from_utterance",
     "export_cues",
@@ -134,6 +148,8 @@ __all__ = [
     "exporter_names",
     "frame_cues",
     "get_exporter",
+    "is_stdout",
     "known_formats",
     "write_atomic",
+    "write_output",
 ]

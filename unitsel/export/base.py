@@ -4,8 +4,10 @@ Like Rhubarb Lip Sync's ``rhubarb/src/exporters/`` (an ``Exporter`` with one
 ``exportAnimation(input, stream)`` per format), each format here is one small module with an
 :class:`Exporter` subclass whose :meth:`Exporter.to_text` turns a
 :class:`~unitsel.export.track.MouthTrack` into the file's text; :meth:`Exporter.export` checks
-the track and writes that text atomically. Adding a format is adding one module and listing an
-instance in ``unitsel.export.EXPORTERS``.
+the track and writes that text (:func:`unitsel.export.output.write_output`: ``-`` is stdout, a
+FIFO or device is written in place, a regular file atomically). The user's choices (extended
+shapes, .dat frame rate and names) arrive as :class:`~unitsel.export.options.CueOptions`.
+Adding a format is adding one module and listing an instance in ``unitsel.export.EXPORTERS``.
 """
 
 from __future__ import annotations
@@ -13,13 +15,13 @@ from __future__ import annotations
 import math
 import os
 from abc import ABC, abstractmethod
-from pathlib import Path
 
 import numpy as np
 
 from unitsel.errors import UnitselError
+from unitsel.export.options import CueOptions
+from unitsel.export.output import check_output_path, write_output
 from unitsel.export.track import MouthTrack
-from unitsel.files import write_atomically
 from unitsel.text.inventory import LANGUAGES
 
 #: Slack (seconds) when checking that cues are sorted and do not overlap.
@@ -45,20 +47,25 @@ class Exporter(ABC):
     description: str
 
     @abstractmethod
-    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> str:
         """The file's content for ``track`` (already checked by :func:`check_track`)."""
 
     def export(self, track: MouthTrack, path: str | os.PathLike, *,
-               sound_file: str | os.PathLike | None = None) -> None:
-        """Check ``track`` and write it to ``path`` atomically.
+               sound_file: str | os.PathLike | None = None,
+               options: CueOptions | None = None) -> None:
+        """Check ``track`` and write it to ``path``.
 
         Parameters
         ----------
         track : MouthTrack
         path : str or PathLike
-            The file to write (replaced if it exists; its folder must exist).
+            The file to write (a regular file is replaced atomically; its folder must exist),
+            ``-`` for stdout, or a FIFO / device / symlink, written in place.
         sound_file : str or PathLike, optional
             The audio the cues belong to; formats with metadata (Rhubarb JSON/XML) record it.
+        options : CueOptions, optional
+            Extended shapes and .dat settings (default: Rhubarb's defaults).
 
         Raises
         ------
@@ -67,7 +74,9 @@ class Exporter(ABC):
             frame or file at fault.
         """
         check_track(track)
-        write_atomic(path, self.to_text(track, sound_file=sound_file))
+        check_output_path(path, "cues")
+        write_output(path, self.to_text(track, sound_file=sound_file,
+                                        options=options or CueOptions()), "cues")
 
 
 def check_track(track: MouthTrack) -> None:
@@ -123,22 +132,12 @@ def check_track(track: MouthTrack) -> None:
 
 
 def write_atomic(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` (UTF-8, ``\\n`` line ends) to ``path`` through a temporary file next to it,
-    renamed over the target only when complete: readers never see half a file.
+    """Write ``text`` to ``path`` with :func:`unitsel.export.output.write_output` (``-``: stdout;
+    a FIFO, device or symlink target in place; a regular file atomically).
 
     Raises
     ------
     UnitselError
         When the folder does not exist, ``path`` is a folder, or the write fails.
     """
-    path = Path(path)
-    folder = path.parent
-    if path.is_dir():
-        raise UnitselError(f"{path}: this is a folder; give a file name for the cues")
-    if not folder.is_dir():
-        raise UnitselError(f"{path}: the folder {folder} does not exist; create it first")
-    try:
-        write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n"))
-    except OSError as error:
-        raise UnitselError(f"{path}: cannot write the file: {error.strerror or error}") from None
-
+    write_output(path, text, "cues")

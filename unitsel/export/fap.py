@@ -82,6 +82,7 @@ import numpy as np
 from unitsel.errors import UnitselError
 from unitsel.export.base import Exporter
 from unitsel.export.cues import frame_cues
+from unitsel.export.options import CueOptions
 from unitsel.export.track import MouthTrack
 from unitsel.face.canonical import MEAN_SHAPE
 from unitsel.text.inventory import SIL
@@ -248,7 +249,8 @@ class FapExporter(Exporter):
     description = ("MPEG-4 FAP file (2.1 ASCII: mask + values per frame) of the mouth FAPs "
                    "3-13 and 51-60, for MPEG-4 face players (Xface, Greta)")
 
-    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> str:
         lines = [f"{FAP_VERSION} {_header_name(sound_file)} {_number(track.fps)} "
                  f"{track.n_frames}"]
         if track.n_frames == 0:

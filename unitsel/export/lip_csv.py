@@ -17,6 +17,7 @@ import os
 import numpy as np
 
 from unitsel.export.base import Exporter
+from unitsel.export.options import CueOptions
 from unitsel.export.track import MouthTrack
 from unitsel.face.canonical import LIP_COLUMNS
 
@@ -35,7 +36,8 @@ class LipCsvExporter(Exporter):
     description = ("CSV per frame: outer/inner lip height, width and mouth landmarks 48-67 "
                    "(canonical units)")
 
-    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> str:
         lips = np.asarray(track.lips, dtype=np.float64)
         mouth = np.asarray(track.mouth, dtype=np.float64).reshape(track.n_frames, 40)
         rows = [",".join(COLUMNS)]

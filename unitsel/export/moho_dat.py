@@ -12,12 +12,18 @@ idle shape after the end of the speech. For example::
     8 C
     12 X
 
-We use the track's frame rate (Rhubarb's ``--datFrameRate``, 24 by default), so a key falls on
-the frame of our rendered video that shows the shape. Each frame shows the shape that covers
-most of its time (ties: the earlier), so a shape shorter than a frame may not appear; Rhubarb
-instead keeps whichever cue starts first in a frame. Shape names are Rhubarb's letters (Moho);
-``opentoonz-dat`` writes the Preston Blair names (MBP, etc, E, AI, O, U, FV, L, rest), which
-OpenToonz needs (``--datUsePrestonBlair``).
+The frame rate is :attr:`CueOptions.dat_frame_rate` (``--dat-frame-rate``, Rhubarb's
+``--datFrameRate``); by default the track's, so a key falls on the frame of our rendered video
+that shows the shape (Rhubarb, which makes no video, defaults to 24). Frame numbers and the
+closing line follow Rhubarb exactly (``1 + int(rate * t)``; the last key one frame later when
+it would share a frame). Each frame shows the shape that covers most of its time (ties: the
+earlier), so a shape shorter than a frame may not appear; Rhubarb instead keeps whichever cue
+starts first in a frame — for cues that start and end on frame boundaries both give the same
+file. Shapes are limited to :attr:`CueOptions.extended_shapes` (``--extended-shapes``) like the
+other Rhubarb formats. Shape names are Rhubarb's letters (Moho); ``opentoonz-dat``, or
+moho-dat with :attr:`CueOptions.dat_preston_blair` (``--dat-preston-blair``, Rhubarb's
+``--datUsePrestonBlair``), writes the Preston Blair names (MBP, etc, E, AI, O, U, FV, L, rest),
+which OpenToonz needs.
 Shapes come from :mod:`unitsel.export.rhubarb_shapes` (DESIGN.md §1).
 """
 
@@ -27,6 +33,7 @@ import math
 import os
 
 from unitsel.export.base import Exporter
+from unitsel.export.options import CueOptions
 from unitsel.export.rhubarb_shapes import (
     PRESTON_BLAIR_NAMES,
     ShapeCue,
@@ -59,17 +66,19 @@ def frame_shapes(timeline: list[ShapeCue], fps: float) -> list[str]:
     return shapes
 
 
-def switch_keys(track: MouthTrack) -> list[tuple[int, str]]:
+def switch_keys(track: MouthTrack, options: CueOptions | None = None) -> list[tuple[int, str]]:
     """``(frame, shape)`` keys, frames from 1, ending with the idle shape after the speech."""
-    timeline = shape_timeline(track)
+    options = options or CueOptions()
+    rate = options.dat_frame_rate or float(track.fps)
+    timeline = shape_timeline(track, options.extended_shapes, track.media_duration)
     keys: list[tuple[int, str]] = []
-    for i, shape in enumerate(frame_shapes(timeline, track.fps)):
+    for i, shape in enumerate(frame_shapes(timeline, rate)):
         if not keys or keys[-1][1] != shape:
             keys.append((i + 1, shape))
-    last = 1 + math.floor(track.fps * timeline[-1].end + _EPS)
+    last = 1 + math.floor(rate * timeline[-1].end + _EPS)
     if keys and last <= keys[-1][0]:
         last = keys[-1][0] + 1
-    keys.append((last, to_shape_set("X")))
+    keys.append((last, to_shape_set("X", options.extended_shapes)))
     return keys
 
 
@@ -79,10 +88,13 @@ class MohoDatExporter(Exporter):
     description = "Moho switch data (MohoSwitch1, frame shape), shapes A-H and X"
     shape_names: dict[str, str] | None = None
 
-    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
-        names = self.shape_names or {}
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> str:
+        options = options or CueOptions()
+        names = self.shape_names or (PRESTON_BLAIR_NAMES if options.dat_preston_blair else {})
         lines = ["MohoSwitch1"]
-        lines += [f"{frame} {names.get(shape, shape)}" for frame, shape in switch_keys(track)]
+        lines += [f"{frame} {names.get(shape, shape)}"
+                  for frame, shape in switch_keys(track, options)]
         return "\n".join(lines) + "\n"
 
 

@@ -27,7 +27,8 @@ import json
 import os
 
 from unitsel.export.base import Exporter
-from unitsel.export.rhubarb_shapes import centisecond_timeline, format_centiseconds, shape_timeline
+from unitsel.export.options import CueOptions
+from unitsel.export.rhubarb_shapes import format_centiseconds, rhubarb_cues
 from unitsel.export.track import MouthTrack
 
 
@@ -41,8 +42,9 @@ class RhubarbJsonExporter(Exporter):
     suffix = ".json"
     description = "Rhubarb Lip Sync JSON mouth cues ({metadata, mouthCues}), for web and games"
 
-    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
-        cues = centisecond_timeline(shape_timeline(track), track.duration)
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> str:
+        cues = rhubarb_cues(track, options)
         sound = json.dumps(sound_file_path(sound_file), ensure_ascii=False)
         rows = ",\n".join(
             f'    {{ "start": {format_centiseconds(c.start)}, "end": '

@@ -49,10 +49,14 @@ from dataclasses import dataclass
 
 from unitsel.errors import UnitselError
 from unitsel.export.base import TIME_TOLERANCE
+from unitsel.export.options import (
+    BASIC_SHAPES,
+    EXTENDED_SHAPES,
+    CueOptions,
+    parse_extended_shapes,
+)
 from unitsel.export.track import MouthTrack
 
-BASIC_SHAPES = "ABCDEF"
-EXTENDED_SHAPES = "GHX"
 SHAPES = BASIC_SHAPES + EXTENDED_SHAPES
 
 #: What an extended shape becomes when the user does not draw it (Rhubarb's ``getBasicShape``).
@@ -290,14 +294,6 @@ def rule_for(language: str, label: str, viseme: int) -> ShapeRule:
                        f"of language {language!r}")
 
 
-def _check_extended(extended_shapes: str) -> str:
-    extended = "".join(sorted(set(extended_shapes.upper())))
-    if any(s not in EXTENDED_SHAPES for s in extended):
-        raise UnitselError(f"extended shapes must be a subset of {EXTENDED_SHAPES!r} (as "
-                           f"Rhubarb's --extendedShapes), got {extended_shapes!r}")
-    return extended
-
-
 def to_shape_set(shape: str, extended_shapes: str = EXTENDED_SHAPES) -> str:
     """``shape`` if the user draws it, else its basic shape (Rhubarb's ``getBasicShape``)."""
     if shape in BASIC_SHAPES or shape in extended_shapes:
@@ -318,8 +314,9 @@ def merge(cues: list[ShapeCue]) -> list[ShapeCue]:
     return merged
 
 
-def shape_timeline(track: MouthTrack, extended_shapes: str = EXTENDED_SHAPES) -> list[ShapeCue]:
-    """Rhubarb mouth shapes covering [0, ``track.duration``] (module docstring).
+def shape_timeline(track: MouthTrack, extended_shapes: str = EXTENDED_SHAPES,
+                   duration: float | None = None) -> list[ShapeCue]:
+    """Rhubarb mouth shapes covering [0, ``duration``] (module docstring).
 
     Parameters
     ----------
@@ -327,6 +324,10 @@ def shape_timeline(track: MouthTrack, extended_shapes: str = EXTENDED_SHAPES) ->
         Checked by :func:`unitsel.export.base.check_track`.
     extended_shapes : str
         Which of G, H, X the user draws (Rhubarb's ``--extendedShapes``; default all).
+    duration : float, optional
+        Where the timeline ends (default ``track.duration``, the last cue's end; the exporters
+        give :attr:`MouthTrack.media_duration`): cues past it are cut, time after the last cue
+        is idle.
 
     Returns
     -------
@@ -335,7 +336,7 @@ def shape_timeline(track: MouthTrack, extended_shapes: str = EXTENDED_SHAPES) ->
         cue (a zero-length utterance gives one empty idle cue, as Rhubarb's
         ``dummyShapeIfEmpty``).
     """
-    extended = _check_extended(extended_shapes)
+    extended = parse_extended_shapes(extended_shapes)
     idle = to_shape_set("X", extended)
     pieces: list[ShapeCue] = []
     t = 0.0
@@ -347,10 +348,12 @@ def shape_timeline(track: MouthTrack, extended_shapes: str = EXTENDED_SHAPES) ->
         pieces.extend(ShapeCue(p.start, p.end, to_shape_set(p.shape, extended))
                       for p in rule.split(start, max(cue.end, start)))
         t = max(t, cue.end)
-    duration = track.duration
+    if duration is None:
+        duration = track.duration
     if duration > t:
         pieces.append(ShapeCue(t, duration, idle))
-    timeline = merge(pieces)
+    timeline = merge([ShapeCue(p.start, min(p.end, duration), p.shape) for p in pieces
+                      if p.start < duration])
     if not timeline:
         return [ShapeCue(0.0, 0.0, idle)]
     # Gaps were filled and cues are contiguous, so only float noise can move the ends.
@@ -390,6 +393,15 @@ def centisecond_timeline(timeline: list[ShapeCue], duration: float) -> list[Shap
     merged[0][0] = 0
     merged[-1][1] = end_cs
     return [ShapeCue(a / 100, b / 100, s) for a, b, s in merged]
+
+
+def rhubarb_cues(track: MouthTrack, options: CueOptions | None = None) -> list[ShapeCue]:
+    """The cues the Rhubarb TSV/JSON/XML exporters write: the shapes of ``options`` over the
+    video's length (:attr:`MouthTrack.media_duration`) in 0.01 s steps."""
+    options = options or CueOptions()
+    duration = track.media_duration
+    return centisecond_timeline(shape_timeline(track, options.extended_shapes, duration),
+                                duration)
 
 
 def format_centiseconds(seconds: float) -> str:

@@ -19,12 +19,8 @@ from __future__ import annotations
 import os
 
 from unitsel.export.base import Exporter
-from unitsel.export.rhubarb_shapes import (
-    centisecond_timeline,
-    format_centiseconds,
-    shape_timeline,
-    to_shape_set,
-)
+from unitsel.export.options import CueOptions
+from unitsel.export.rhubarb_shapes import format_centiseconds, rhubarb_cues, to_shape_set
 from unitsel.export.track import MouthTrack
 
 
@@ -33,8 +29,11 @@ class RhubarbTsvExporter(Exporter):
     suffix = ".tsv"
     description = "Rhubarb Lip Sync TSV mouth cues (time<TAB>shape), for game engines and scripts"
 
-    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
-        cues = centisecond_timeline(shape_timeline(track), track.duration)
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> str:
+        options = options or CueOptions()
+        cues = rhubarb_cues(track, options)
         lines = [f"{format_centiseconds(c.start)}\t{c.shape}" for c in cues]
-        lines.append(f"{format_centiseconds(cues[-1].end)}\t{to_shape_set('X')}")
+        idle = to_shape_set("X", options.extended_shapes)
+        lines.append(f"{format_centiseconds(cues[-1].end)}\t{idle}")
         return "\n".join(lines) + "\n"

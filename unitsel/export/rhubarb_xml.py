@@ -27,8 +27,9 @@ import os
 from xml.sax.saxutils import escape, quoteattr
 
 from unitsel.export.base import Exporter
+from unitsel.export.options import CueOptions
 from unitsel.export.rhubarb_json import sound_file_path
-from unitsel.export.rhubarb_shapes import centisecond_timeline, format_centiseconds, shape_timeline
+from unitsel.export.rhubarb_shapes import format_centiseconds, rhubarb_cues
 from unitsel.export.track import MouthTrack
 
 
@@ -37,8 +38,9 @@ class RhubarbXmlExporter(Exporter):
     suffix = ".xml"
     description = "Rhubarb Lip Sync XML mouth cues (<rhubarbResult>), for tools that read XML"
 
-    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
-        cues = centisecond_timeline(shape_timeline(track), track.duration)
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> str:
+        cues = rhubarb_cues(track, options)
         lines = [
             '<?xml version="1.0" encoding="utf-8"?>',
             "<rhubarbResult>",

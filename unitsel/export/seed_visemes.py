@@ -21,6 +21,7 @@ import io
 import os
 
 from unitsel.export.base import Exporter
+from unitsel.export.options import CueOptions
 from unitsel.export.track import MouthTrack
 from unitsel.text.inventory import get_language
 
@@ -36,7 +37,8 @@ class SeedVisemesExporter(Exporter):
     description = ("CSV of start, end, unit, static viseme id per cue (the seed's 0-19 "
                    "Mandarin classes; English: our Jeffers-Barley ids)")
 
-    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> str:
         names = get_language(track.language).viseme_names
         out = io.StringIO()
         writer = csv.writer(out, lineterminator="\n")

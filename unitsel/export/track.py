@@ -52,4 +52,11 @@ class MouthTrack:
 
     @property
     def duration(self) -> float:
-        return self.cues[-1].end if self.cues else self.n_frames / self.fps
+        """End of the last cue (seconds); without cues, :attr:`media_duration`."""
+        return self.cues[-1].end if self.cues else self.media_duration
+
+    @property
+    def media_duration(self) -> float:
+        """Length of the video the track belongs to: ``n_frames / fps`` (seconds). The
+        Rhubarb formats' ``duration`` and timeline span it, as Rhubarb's span its recording."""
+        return self.n_frames / self.fps

@@ -138,8 +138,10 @@ def open_audio(audio: str | Path | AudioTrack | None) -> AudioTrack | None:
     return AudioTrack.from_file(audio)
 
 
-def read_checked_alignment(path: str | Path, lang: str) -> Utterance:
-    """The timed units of an alignment file, refused when empty or inconsistent.
+def read_checked_alignment(path: str | Path, lang: str, *, speaker: str | None = None,
+                           tier: str | None = None) -> Utterance:
+    """The timed units of an alignment file, refused when empty or inconsistent (``speaker``
+    and ``tier`` as for :func:`unitsel.alignment.read_alignment`).
 
     Raises
     ------
@@ -149,7 +151,7 @@ def read_checked_alignment(path: str | Path, lang: str) -> Utterance:
     from unitsel.alignment import read_alignment
     from unitsel.errors import AlignmentError
 
-    utterance = read_alignment(path, lang)
+    utterance = read_alignment(path, lang, speaker=speaker, tier=tier)
     if not len(utterance):
         raise AlignmentError("the alignment has no units", path=str(path))
     try:

@@ -17,7 +17,11 @@ Pinyin phones (``phone_set="pinyin"``: charsiu, MFA ``mandarin_pinyin``, our wri
     - a whole syllable in one interval (``zhong1``, ``wei2``, ``huar1``) is parsed by
       :func:`unitsel.text.pinyin.parse_syllable` and its interval split among its units
       in proportion to their mean durations (``DurationModel("zh").split``);
-    - the tone digit (1–5) goes on the final; no digit means the tone is unknown (``None``).
+    - the tone digit (1–5) goes on the final; no digit means the tone is unknown (``None``);
+    - ``rr`` is charsiu's r-colouring (its processors write 二/儿 ``er4`` as ``e4 rr``): after
+      a bare ``e`` (no initial before it) the two intervals are the syllable ``er`` with the
+      tone of the ``e``; after another final it is erhua, an ``er`` unit over the ``rr``
+      interval in the neutral tone (as an IPA ``ɻ`` coda below).
 
 IPA phones (``phone_set="ipa"``: MFA ``mandarin_mfa`` / ``mandarin_china_mfa``)
     Phones are regrouped into syllables, one nucleus (the tone-bearing vowel) each:
@@ -67,6 +71,8 @@ _ZCS = frozenset({"z", "c", "s"})
 _RETROFLEX = frozenset({"zh", "ch", "sh", "r"})
 _JQX = frozenset({"j", "q", "x", "y"})
 _RESPELL = {"ue": "ve", "io": "iou"}
+#: charsiu's phone for the r-colouring of er and erhua.
+CHARSIU_R = "rr"
 
 
 def detect_mandarin_phone_set(labels: Iterable[str]) -> str:
@@ -128,6 +134,9 @@ def pinyin_phones_to_units(run: Sequence[PhoneLabel], inventory: Language) -> li
             raise PhoneLabelError(_unknown_pinyin(phone.label), phone)
         body, digit = match.group(1), match.group(2)
         tone = int(digit) if digit else None
+        if body == CHARSIU_R:
+            units[-1:] = _r_colouring(inventory, units, phone)
+            continue
         if digit is None and body in ZH_INITIALS:
             units.append(Utterance.make_unit(inventory, body, phone.start, phone.end))
             continue
@@ -156,6 +165,21 @@ def pinyin_phones_to_units(run: Sequence[PhoneLabel], inventory: Language) -> li
             unit_tone = _tone_of(inventory, label, tone, erhua_er)
             units.append(Utterance.make_unit(inventory, label, a, b, unit_tone))
     return units
+
+
+def _r_colouring(inventory: Language, units: list[TimedUnit],
+                 phone: PhoneLabel) -> list[TimedUnit]:
+    """What charsiu's ``rr`` makes of the last unit (module docstring): its replacement."""
+    last = units[-1] if units else None
+    if last is None or last.kind is not UnitKind.FINAL:
+        after = "the start of the word" if last is None else f"the initial {last.label!r}"
+        raise PhoneLabelError(f"{phone.label!r} (charsiu's r-colouring, as in e4 rr for er4) "
+                              f"must follow a final, not {after}", phone)
+    zero_initial = len(units) < 2 or units[-2].kind is not UnitKind.INITIAL
+    if last.label == "e" and zero_initial:
+        return [Utterance.make_unit(inventory, "er", last.start, phone.end, last.tone)]
+    return [last, Utterance.make_unit(inventory, "er", phone.start, phone.end,
+                                      None if last.tone is None else 5)]
 
 
 def _tone_of(inventory: Language, label: str, tone: int | None, erhua_er: bool) -> int | None:
