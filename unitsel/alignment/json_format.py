@@ -34,7 +34,11 @@ Fields
         ``AH`` without stress digits; ``sil`` for silence) — and ``start`` and ``end`` in
         seconds (numbers, ``0 <= start <= end``; a unit starts no earlier than the previous one
         ends, up to 1 µs). Optional: ``tone``, 1–5 (5 = neutral), only on Mandarin finals;
-        ``word``, the index (from 0) into ``words`` of the word the unit belongs to.
+        ``word``, the index (from 0) into ``words`` of the word the unit belongs to. Derived
+        from the labels, written by ``unitsel units --format json`` (times then rounded to the
+        microsecond) and checked when present: ``kind`` (``initial``, ``final``, ...),
+        ``viseme`` (the static viseme class id), ``viseme_name`` and ``context``, the labels at
+        ``"-2"``, ``"-1"``, ``"+1"``, ``"+2"`` (``sil`` past the edges).
     ``words``
         Optional list of words (for Mandarin, a word or a character), each with ``text``,
         ``start``, ``end`` (seconds, ``start <= end``) and an optional ``pronunciation``
@@ -64,6 +68,8 @@ VERSION = 1
 
 _TOP_KEYS = {"format", "version", "language", "units", "words"}
 _UNIT_KEYS = {"label", "start", "end", "tone", "word"}
+#: Unit keys derived from the labels (``Utterance.to_dict(details=True)``), checked on reading.
+_DERIVED_KEYS = {"kind", "viseme", "viseme_name", "context"}
 _WORD_KEYS = {"text", "start", "end", "pronunciation"}
 
 
@@ -176,10 +182,10 @@ def utterance_from_dict(data: Any, language: str, source: str | None = None) -> 
         where = f"unit {n}"
         if not isinstance(item, dict):
             raise fail(f"{where} must be an object with \"label\", \"start\", \"end\"")
-        extra = set(item) - _UNIT_KEYS
+        extra = set(item) - _UNIT_KEYS - _DERIVED_KEYS
         if extra:
             raise fail(f"{where}: unknown key(s) {', '.join(sorted(map(repr, extra)))}; allowed: "
-                       f"{', '.join(sorted(_UNIT_KEYS))}")
+                       f"{', '.join(sorted(_UNIT_KEYS | _DERIVED_KEYS))}")
         label = item.get("label")
         if not isinstance(label, str) or label not in inventory:
             raise fail(f"{where}: {label!r} is not a unit of the {inventory.name} inventory "
@@ -204,7 +210,23 @@ def utterance_from_dict(data: Any, language: str, source: str | None = None) -> 
                        f"found {word!r}" if words else
                        f"{where}: \"word\" is {word!r} but the file has no \"words\"")
         units.append(TimedUnit(label, info.kind, info.viseme, start, end, tone, word))
-    return Utterance(inventory.code, tuple(units), tuple(words), source)
+    utterance = Utterance(inventory.code, tuple(units), tuple(words), source)
+    _check_derived(utterance, raw_units, fail)
+    return utterance
+
+
+def _check_derived(utterance: Utterance, raw_units: list, fail) -> None:
+    """The derived unit keys (``kind``, ``viseme``, ``viseme_name``, ``context``), where given,
+    must say what the labels say."""
+    if not any(_DERIVED_KEYS & set(item) for item in raw_units):
+        return
+    derived = utterance.to_dict(details=True)["units"]
+    for n, (item, got) in enumerate(zip(raw_units, derived, strict=True)):
+        for key in sorted(_DERIVED_KEYS & set(item)):
+            if item[key] != got[key]:
+                raise fail(f"unit {n} ({got['label']}): \"{key}\" is {item[key]!r} but the "
+                           f"labels give {got[key]!r}; these keys are derived from the labels: "
+                           "correct them or leave them out")
 
 
 def _times(item: dict, where: str, fail) -> tuple[float, float]:

@@ -10,7 +10,7 @@ import argparse
 import json
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 from unitsel import __version__
@@ -61,42 +61,40 @@ def _utterance_from_args(args: argparse.Namespace) -> Utterance:
     return text_to_utterance(args.text, args.lang or "zh", rate=args.rate)
 
 
+def _check_output(output: str | None) -> None:
+    if output:
+        from unitsel.export.output import check_output_path
+
+        check_output_path(output, "output")
+
+
 def _run_units(args: argparse.Namespace) -> int:
+    _check_output(args.output)
     utterance = _utterance_from_args(args)
     if args.format == "table":
         _emit(args.output, utterance.describe() + "\n")
     elif args.format == "json":
-        _emit(args.output, json.dumps(utterance.to_dict(), ensure_ascii=False, indent=1) + "\n")
+        _emit(args.output, json.dumps(utterance.to_dict(details=True), ensure_ascii=False,
+                                      indent=1) + "\n")
     else:
         from unitsel.alignment.textgrid import write_textgrid
 
-        if args.output:
-            _atomic_write(Path(args.output), lambda tmp: write_textgrid(utterance, tmp))
-        else:
-            with tempfile.TemporaryDirectory() as d:
-                tmp = Path(d) / "units.TextGrid"
-                write_textgrid(utterance, tmp)
-                sys.stdout.write(tmp.read_text(encoding="utf-8"))
+        with tempfile.TemporaryDirectory() as d:
+            tmp = Path(d) / "units.TextGrid"
+            write_textgrid(utterance, tmp)
+            _emit(args.output, tmp.read_text(encoding="utf-8"))
     return 0
 
 
 def _emit(output: str | None, text: str) -> None:
+    """``text`` to ``output`` (stdout without one or for ``-``; a FIFO or device in place; a
+    regular file atomically)."""
     if output:
-        _atomic_write(Path(output), lambda tmp: tmp.write_text(text, encoding="utf-8"))
+        from unitsel.export.output import write_output
+
+        write_output(output, text, "output")
     else:
         sys.stdout.write(text)
-
-
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Write through a temporary file in the same folder and rename when complete."""
-    if path.parent and not path.parent.exists():
-        raise UnitselError(f"{path}: the folder {path.parent} does not exist")
-    from unitsel.files import write_atomically
-
-    try:
-        write_atomically(path, write)
-    except OSError as error:
-        raise UnitselError(f"{path}: cannot write there ({error.strerror or error})") from None
 
 
 def _add_select(sub: argparse._SubParsersAction) -> None:
@@ -149,6 +147,7 @@ def _run_select(args: argparse.Namespace) -> int:
     if not args.alignment and args.text is None:
         raise UnitselError("give a TEXT to select clips for (or --alignment FILE)")
     check_tier_arguments(args)
+    _check_output(args.output)
     with Corpus.open(args.corpus) as corpus:
         lang = args.lang or corpus.language
         if args.alignment:

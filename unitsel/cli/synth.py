@@ -185,13 +185,25 @@ def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> 
     finally:
         if bar is not None:
             bar.close()
-    written = write_requested_cues(args, result.cues)
+    written = write_requested_cues(args, result.cues, sound_file=_sound_file(args, result))
     # with --cues - stdout holds the cues alone
     report = sys.stderr if cues_to_stdout(args) else sys.stdout
     print(f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}", file=report)
     for path in written:
         print(f"cues -> {'stdout' if str(path) == '-' else path}", file=report)
     return 0
+
+
+def _sound_file(args: argparse.Namespace, result) -> str | None:
+    """What Rhubarb's ``soundFile`` names: the audio given, else the written file that carries
+    the sound (the mp4, or ``audio.wav`` beside the frames); None without sound."""
+    if getattr(args, "audio", None):
+        return args.audio
+    if result.audio is None:
+        return None
+    from unitsel.media.encode import AUDIO_FILE
+
+    return args.output or str(Path(args.frames) / AUDIO_FILE)
 
 
 def _alignment_input(synthesizer, args: argparse.Namespace) -> dict:

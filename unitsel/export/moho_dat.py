@@ -15,13 +15,14 @@ idle shape after the end of the speech. For example::
 The frame rate is :attr:`CueOptions.dat_frame_rate` (``--dat-frame-rate``, Rhubarb's
 ``--datFrameRate``); by default the track's, so a key falls on the frame of our rendered video
 that shows the shape (Rhubarb, which makes no video, defaults to 24). Frame numbers and the
-closing line follow Rhubarb exactly (``1 + int(rate * t)``; the last key one frame later when
-it would share a frame). Each frame shows the shape that covers most of its time (ties: the
-earlier), so a shape shorter than a frame may not appear; Rhubarb instead keeps whichever cue
-starts first in a frame — for cues that start and end on frame boundaries both give the same
-file. Shapes are limited to :attr:`CueOptions.extended_shapes` (``--extended-shapes``) like the
-other Rhubarb formats. Shape names are Rhubarb's letters (Moho); ``opentoonz-dat``, or
-moho-dat with :attr:`CueOptions.dat_preston_blair` (``--dat-preston-blair``, Rhubarb's
+closing line follow Rhubarb (``1 + int(rate * t)``; the last key one frame later when it would
+share a frame), with 1e-6 of slack before the truncation where Rhubarb has none (its ``25 * 1.16
+= 28.999999999999996`` puts a key one frame early). Each frame shows the shape that covers most
+of its time (ties: the earlier), so a shape shorter than a frame may not appear; Rhubarb instead
+keeps whichever cue starts first in a frame — for cues that start and end on frame boundaries
+both give the same file. Shapes are limited to :attr:`CueOptions.extended_shapes` (``--extended-
+shapes``) like the other Rhubarb formats. Shape names are Rhubarb's letters (Moho); ``opentoonz-
+dat``, or moho-dat with :attr:`CueOptions.dat_preston_blair` (``--dat-preston-blair``, Rhubarb's
 ``--datUsePrestonBlair``), writes the Preston Blair names (MBP, etc, E, AI, O, U, FV, L, rest),
 which OpenToonz needs.
 Shapes come from :mod:`unitsel.export.rhubarb_shapes` (DESIGN.md §1).

@@ -14,9 +14,11 @@ Rhubarb's ``README.adoc`` (DanielSWolf/rhubarb-lip-sync)::
       ]
     }
 
-``soundFile`` is the absolute path of the audio (empty when the synthesis has none),
-``duration`` the length truncated to 0.01 s; each cue's end is the next cue's start, the first
-starts at 0 and the last ends at ``duration``. Like Rhubarb we write the text by hand to keep
+``soundFile`` is the absolute path of the audio: the commands give the audio file the user
+gave, else the written mp4 (which carries the sound), empty without sound. ``duration`` is the
+video's length (:attr:`~unitsel.export.track.MouthTrack.media_duration`) truncated to 0.01 s, as
+Rhubarb's is its recording's; each cue's end is the next cue's start, the first starts at 0 and
+the last ends at ``duration``. Like Rhubarb we write the text by hand to keep
 its layout (times with two decimals, one cue per line). Shapes come from
 :mod:`unitsel.export.rhubarb_shapes` (DESIGN.md §1).
 """

@@ -155,19 +155,34 @@ class Utterance:
                       for w in self.words)
         return Utterance(self.language, units, words, self.source)
 
-    def to_dict(self) -> dict:
-        """The documented JSON form (see ``unitsel.alignment.json_format``)."""
+    def to_dict(self, details: bool = False) -> dict:
+        """The documented JSON form (see ``unitsel.alignment.json_format``).
+
+        With ``details`` (``unitsel units --format json``) each unit also carries its ``kind``,
+        static ``viseme`` class and ``viseme_name`` and its ``context`` at -2, -1, +1, +2, and
+        times are rounded to the microsecond; the reader accepts (and checks) these keys.
+        """
+        def t(x: float) -> float:
+            return round(x, 6) if details else x
+
+        units = []
+        inventory = get_language(self.language) if details else None
+        for i, u in enumerate(self.units):
+            item = {k: v for k, v in (("label", u.label), ("start", t(u.start)),
+                                      ("end", t(u.end)), ("tone", u.tone), ("word", u.word))
+                    if v is not None}
+            if inventory is not None:
+                item.update(kind=u.kind.value, viseme=u.viseme,
+                            viseme_name=inventory.viseme_names[u.viseme],
+                            context={f"{k:+d}": c for k, c in self.contexts(i).items()})
+            units.append(item)
         return {
             "format": "unitsel-utterance",
             "version": 1,
             "language": self.language,
-            "units": [
-                {k: v for k, v in (("label", u.label), ("start", u.start), ("end", u.end),
-                                   ("tone", u.tone), ("word", u.word)) if v is not None}
-                for u in self.units
-            ],
+            "units": units,
             "words": [
-                {"text": w.text, "start": w.start, "end": w.end,
+                {"text": w.text, "start": t(w.start), "end": t(w.end),
                  **({"pronunciation": w.pronunciation} if w.pronunciation else {})}
                 for w in self.words
             ],
