@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="worker counts to time (default: 1 2)")
     args = parser.parse_args(argv)
     if not args.data.is_dir():
-        print(f"bench_index: no data at {args.data} (see ../shared/data/README.md)",
+        print(f"bench_index: no data at {args.data} (see README.md: Getting the test data)",
               file=sys.stderr)
         return 2
 

@@ -193,7 +193,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.clips, args.sentences, args.repeat, args.long = 10, 4, 1, 0.0
     names = grid_names(args.data)
     if len(names) < args.clips + args.sentences:
-        print(f"not enough GRID clips in {args.data} (see ../shared/data/README.md)",
+        print(f"not enough GRID clips in {args.data} (see README.md: Getting the test data)",
               file=sys.stderr)
         return 2
     rng = np.random.default_rng(0)

@@ -392,7 +392,7 @@ def build_corpus(
         result.notes.extend(writer.notes)
         todo = []
         for job, utterance in ready:
-            if writer.has_recording(str(job.video.absolute())):
+            if writer.has_recording(absolute_path(job.video)):
                 result.failures.append(BuildFailure(
                     job.name, f"already in the corpus {output}; rebuild without --append to "
                               "replace it"))
@@ -420,7 +420,7 @@ def build_corpus(
                 result.failures.append(BuildFailure(job.name, str(error)))
                 continue
             _absolute_paths(track)
-            writer.add_recording(track, clips, alignment_path=str(job.alignment.absolute()))
+            writer.add_recording(track, clips, alignment_path=absolute_path(job.alignment))
             result.recordings += 1
             result.frames += track.n_frames
             result.lost_frames += int(np.count_nonzero(track.lost))
@@ -449,11 +449,16 @@ def build_corpus(
     return result
 
 
+def absolute_path(path: str | os.PathLike) -> str:
+    """``path`` made absolute and normalised (``a/../b`` → ``b``; symlinks are kept)."""
+    return os.path.abspath(path)
+
+
 def _absolute_paths(track: RecordingTrack) -> None:
     """Store absolute media paths, so the corpus finds its recordings from any folder."""
-    track.path = str(Path(track.path).absolute())
+    track.path = absolute_path(track.path)
     if track.audio is not None:
-        track.audio = replace(track.audio, path=str(Path(track.audio.path).absolute()))
+        track.audio = replace(track.audio, path=absolute_path(track.audio.path))
 
 
 def _check_track(track: RecordingTrack, job: RecordingJob) -> None:

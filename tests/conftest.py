@@ -19,7 +19,7 @@ SMALL_CORPUS_CLIPS = ("bbaf3s", "lgbm4p", "pbwp6n", "srab1s", "bwim5s", "lrik3s"
 def small_grid_corpus(tmp_path_factory) -> Path:
     """Path of a corpus built once from :data:`SMALL_CORPUS_CLIPS` (skips without the data)."""
     if not GRID.is_dir():
-        pytest.skip(f"GRID test data not found at {GRID} (see ../shared/data/README.md)")
+        pytest.skip(f"GRID test data not found at {GRID} (see README.md: Getting the test data)")
     from corpus_tools.build import build_corpus, pair_folder
 
     root = tmp_path_factory.mktemp("small_grid")

@@ -12,6 +12,7 @@ long-format TextGrids with praatio, blank intervals kept, tiers ``words``/``phon
 """
 
 import json
+from pathlib import Path
 
 import pytest
 import textgrid as textgrid_pkg
@@ -144,6 +145,18 @@ def test_charsiu_mandarin_rr_is_the_syllable_er_after_e(tmp_path):
     er = utterance.units[1]
     assert (er.start, er.end, er.tone) == (0.2, 0.4, 4)
     assert er.viseme == get_language("zh").info("er").viseme
+
+
+def test_charsius_own_sample_textgrid_with_rr():
+    # charsiu's local/sample.TextGrid (fixtures/charsiu/README.md): 二 twice as e4 rr
+    path = Path(__file__).parent / "fixtures" / "charsiu" / "sample.TextGrid"
+    utterance = read_alignment(path, "zh")
+    ers = [u for u in utterance.units if u.label == "er"]
+    assert [(u.start, u.end, u.tone) for u in ers] == [(0.52, 0.68, 4), (2.82, 3.05, 4)]
+    assert [utterance.words[u.word].text for u in ers] == ["二", "二"]
+    assert utterance.labels[:4] == ["sil", "er", "x", "ian"]
+    assert "rr" not in utterance.labels and "e" not in utterance.labels
+    assert len([w for w in utterance.words]) == 18  # the characters, without [SIL]
 
 
 def test_charsiu_mandarin_rr_after_another_final_is_erhua(tmp_path):

@@ -400,7 +400,7 @@ def test_stats_json_has_no_nan(small):
 @pytest.fixture(scope="module")
 def grid_corpus(tmp_path_factory) -> Path:
     if not GRID.is_dir():
-        pytest.skip(f"GRID test data not found at {GRID} (see ../shared/data/README.md)")
+        pytest.skip(f"GRID test data not found at {GRID} (see README.md: Getting the test data)")
     from corpus_tools.build import RecordingJob, build_corpus
 
     names = ["bbaf3s", "lgbm4p", "pbwp6n"]

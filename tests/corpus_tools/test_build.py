@@ -26,7 +26,7 @@ DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
 
 if not GRID.is_dir():
-    pytest.skip(f"GRID test data not found at {GRID} (see ../shared/data/README.md)",
+    pytest.skip(f"GRID test data not found at {GRID} (see README.md: Getting the test data)",
                 allow_module_level=True)
 
 FPS = 25
@@ -496,3 +496,34 @@ def test_python_m_corpus_tools_is_the_cli():
     result = run_cli("--help")
     assert result.returncode == 0
     assert cli.build_parser().format_help().split("\n")[0] in result.stdout
+
+
+def test_stored_paths_are_normalised_and_speaker_chooses_the_tiers(tmp_path):
+    # an MFA-style two-speaker TextGrid built from GRID's word alignment, given through a path
+    # with "..": the corpus stores /.../rec.mpg, not /.../x/../rec.mpg
+    from praatio import textgrid as praat
+
+    from corpus_tools.build import RecordingJob, build_corpus
+    from unitsel.alignment import read_alignment
+
+    utterance = read_alignment(GRID / "align" / "bbaf3s.align", "en")
+    phones = [(u.start, u.end, u.label) for u in utterance.units if u.label != "sil"]
+    grid = praat.Textgrid(0, utterance.end)
+    grid.addTier(praat.IntervalTier("S1 - phones", phones, 0, utterance.end))
+    grid.addTier(praat.IntervalTier("S2 - phones", phones[:1], 0, utterance.end))
+    textgrid = tmp_path / "rec.TextGrid"
+    grid.save(str(textgrid), format="long_textgrid", includeBlankSpaces=True)
+    (tmp_path / "x").mkdir()
+    (tmp_path / "rec.mpg").symlink_to(GRID / "video" / "bbaf3s.mpg")
+    job = RecordingJob(tmp_path / "x" / ".." / "rec.mpg", tmp_path / "x" / ".." / textgrid.name,
+                       speaker="S1")
+    result = build_corpus([job], "en", tmp_path / "CORPUS", show_progress=False)
+    assert result.ok
+    with Corpus.open(tmp_path / "CORPUS") as corpus:
+        (recording,) = corpus.recordings
+        assert recording.path == str(tmp_path / "rec.mpg")
+        assert corpus.n_units == len(utterance.units)
+    done = run_cli("build", tmp_path / "rec.mpg", "--alignment", textgrid, "--lang", "en",
+                   "-o", tmp_path / "C2", "-q")
+    assert done.returncode == 2 and "--speaker NAME" in done.stderr
+    assert "'S1'" in done.stderr and "'S2'" in done.stderr

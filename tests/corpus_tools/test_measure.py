@@ -33,7 +33,7 @@ LOST_AT_START = "bwwuzn"  # its first 12 frames are grey or broken (a missing I-
 def clip(name: str) -> Path:
     path = DATA / "video" / f"{name}.mpg"
     if not path.is_file():
-        pytest.skip(f"GRID data not found at {DATA} (see ../shared/data/README.md)")
+        pytest.skip(f"GRID data not found at {DATA} (see README.md: Getting the test data)")
     return path
 
 

@@ -26,7 +26,7 @@ DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 GRID = DATA / "grid_s1"
 
 if not GRID.is_dir():
-    pytest.skip(f"GRID test data not found at {GRID} (see ../shared/data/README.md)",
+    pytest.skip(f"GRID test data not found at {GRID} (see README.md: Getting the test data)",
                 allow_module_level=True)
 
 # The corpus is the session's small one (conftest.py); the held-out sentences are not in it.

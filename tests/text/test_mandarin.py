@@ -439,7 +439,7 @@ _CHARSIU_FINALS = {"ui": "uei", "iu": "iou", "un": "uen"}
 def test_units_and_tones_match_a_real_alignment(name, text):
     path = DATA / f"{name}.TextGrid"
     if not path.exists():
-        pytest.skip(f"real data not found: {path} (see ../shared/data/README.md)")
+        pytest.skip(f"real data not found: {path} (see README.md: Getting the test data)")
     from praatio import textgrid
 
     tier = textgrid.openTextgrid(str(path), includeEmptyIntervals=False).getTier("phones")

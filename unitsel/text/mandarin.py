@@ -311,7 +311,7 @@ def _pinyin_word(text: str, start: int) -> tuple[_Word, int]:
             raise TextError(
                 f"{written!r} is not a Mandarin pinyin syllable: give tone-numbered pinyin "
                 "(ni3 hao3, separate syllables with spaces or apostrophes), or Hanzi; Latin words "
-                "cannot be read in Mandarin (use English, lang='en')",
+                "cannot be read in Mandarin (use English: --lang en; lang='en' in Python)",
                 span=written, position=i,
             ) from None
         i = k
@@ -331,7 +331,7 @@ def _latin_error(text: str, i: int) -> TextError:
                          "in tone-numbered pinyin", span=text[i:probe], position=i)
     return TextError(
         "Latin letters cannot be read in Mandarin text: write the word in Hanzi (or the whole "
-        "text in tone-numbered pinyin), or use English (lang='en')",
+        "text in tone-numbered pinyin), or use English (--lang en; lang='en' in Python)",
         span=span, position=i,
     )
 
