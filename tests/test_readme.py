@@ -37,8 +37,6 @@ def test_the_readme_has_its_commands():
 @pytest.mark.parametrize("command", readme_commands())
 def test_readme_command_parses(command):
     program, *argv = shlex.split(command)
-    if program == "unitsel":
-        args = build_parser().parse_args(argv)
-    else:
-        args = corpus_tools_args(argv)
+    parse = build_parser().parse_args if program == "unitsel" else corpus_tools_args
+    args = parse(argv)
     assert callable(getattr(args, "run", None))

@@ -83,6 +83,16 @@ def mfa_two_speakers(tmp_path):
         ("IVR - words", [(0.2, 0.6, "mom")]), ("IVR - phones", other)], 1.2)
 
 
+FIXTURES = Path(__file__).parent / "fixtures"
+
+
+def test_mfa_fixture_is_what_mfa_writes(tmp_path):
+    # fixtures/mfa/two_speakers.TextGrid (used by the README) is this layout exactly
+    made = mfa_two_speakers(tmp_path).read_text(encoding="utf-8")
+    assert (FIXTURES / "mfa" / "two_speakers.TextGrid").read_text(encoding="utf-8") == made
+    assert 'name = "KY25A - phones"' in made and 'text = ""' in made
+
+
 def test_mfa_multi_speaker_needs_a_speaker_and_lists_them(tmp_path):
     path = mfa_two_speakers(tmp_path)
     with pytest.raises(AlignmentError) as info:
@@ -149,7 +159,7 @@ def test_charsiu_mandarin_rr_is_the_syllable_er_after_e(tmp_path):
 
 def test_charsius_own_sample_textgrid_with_rr():
     # charsiu's local/sample.TextGrid (fixtures/charsiu/README.md): 二 twice as e4 rr
-    path = Path(__file__).parent / "fixtures" / "charsiu" / "sample.TextGrid"
+    path = FIXTURES / "charsiu" / "sample.TextGrid"
     utterance = read_alignment(path, "zh")
     ers = [u for u in utterance.units if u.label == "er"]
     assert [(u.start, u.end, u.tone) for u in ers] == [(0.52, 0.68, 4), (2.82, 3.05, 4)]
