@@ -105,3 +105,29 @@ def test_paths_checked_before_writing(tmp_path):
     with pytest.raises(UnitselError, match="does not exist"):
         check_output_path(link)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["to-missing.tsv"]
+
+
+@pytest.mark.parametrize("into", ["pipe", "file"])
+def test_dev_stdout_is_written_in_place(tmp_path, into):
+    # /dev/stdout -> /proc/self/fd/1 -> a pipe or the file the shell redirected into: written
+    # through, never replaced (as root, replacing /dev/stdout itself would break the machine)
+    import subprocess
+    import sys
+
+    code = ("from unitsel.export.output import write_output; "
+            "write_output('/dev/stdout', 'a\\tX\\n')")
+    if into == "pipe":
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              timeout=60)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout == "a\tX\n"
+    else:
+        out = tmp_path / "out.txt"
+        with out.open("w") as handle:
+            inode = out.stat().st_ino
+            done = subprocess.run([sys.executable, "-c", code], stdout=handle,
+                                  stderr=subprocess.PIPE, text=True, timeout=60)
+        assert done.returncode == 0, done.stderr
+        assert out.read_text() == "a\tX\n" and out.stat().st_ino == inode
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
+    assert os.path.islink("/dev/stdout") or stat.S_ISCHR(os.stat("/dev/stdout").st_mode)

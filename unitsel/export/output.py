@@ -3,9 +3,10 @@
 :func:`write_output` is the one writer of the exporters (and of ``unitsel units -o``):
 
 - ``-`` writes to standard output (as Rhubarb without ``-o``);
-- an existing FIFO or character device (``/dev/stdout``, a named pipe) is opened and written in
+- an existing FIFO or character device (a named pipe, a terminal), or a path under ``/dev/`` or
+  ``/proc/`` (``/dev/stdout``, ``/dev/fd/3``, whatever they point to), is opened and written in
   place: it stays what it is, and a reader of the pipe gets the whole text;
-- a symlink is followed: its target is written (as below) and the link stays a link;
+- any other symlink is followed: its target is written (as below) and the link stays a link;
 - a regular file, or a new one, is written atomically: through a temporary file next to it,
   renamed over it when complete, so readers never see half a file.
 
@@ -32,13 +33,20 @@ def is_stdout(path: str | os.PathLike) -> bool:
     return os.fspath(path) == STDOUT
 
 
+#: Paths that name open files or devices rather than files of a folder (``/dev/stdout``).
+_SPECIAL_FOLDERS = ("/dev/", "/proc/")
+
+
 def _written_in_place(path: Path) -> bool:
-    """An existing FIFO, character device or socket: written by opening it, never replaced."""
+    """An existing FIFO or character device (symlinks followed), or an existing path under
+    ``/dev/`` or ``/proc/``: written by opening it, never replaced."""
     try:
         mode = path.stat().st_mode
     except OSError:
         return False
-    return stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISSOCK(mode)
+    if stat.S_ISFIFO(mode) or stat.S_ISCHR(mode):
+        return True
+    return os.path.abspath(path).startswith(_SPECIAL_FOLDERS)
 
 
 def _target(path: Path) -> Path:
@@ -57,9 +65,9 @@ def check_output_path(path: str | os.PathLike, what: str = "file") -> None:
     if is_stdout(path):
         return
     given = Path(path)
-    target = _target(given)
-    if _written_in_place(target):
+    if _written_in_place(given):
         return
+    target = _target(given)
     if target.is_dir():
         raise UnitselError(f"{given}: this is a folder; give a file name for the {what}")
     folder = target.parent
@@ -82,14 +90,13 @@ def write_output(path: str | os.PathLike, text: str, what: str = "file") -> None
         return
     check_output_path(path, what)
     given = Path(path)
-    target = _target(given)
     try:
-        if _written_in_place(target):
-            with open(target, "w", encoding="utf-8", newline="\n") as handle:
+        if _written_in_place(given):
+            with open(given, "w", encoding="utf-8", newline="\n") as handle:
                 handle.write(text)
         else:
-            write_atomically(target, lambda tmp: tmp.write_text(text, encoding="utf-8",
-                                                                 newline="\n"))
+            write_atomically(_target(given), lambda tmp: tmp.write_text(text, encoding="utf-8",
+                                                                         newline="\n"))
     except OSError as error:
         raise UnitselError(f"{given}: cannot write the {what}: "
                            f"{error.strerror or error}") from None
