@@ -118,7 +118,8 @@ def read_alignment(path: str | Path, language: str, format: str | None = None, *
     if fmt is None:
         raise AlignmentError(f"cannot tell the alignment format from the suffix "
                              f"{path.suffix or '(none)'!r} or the content; known formats: "
-                             f"{_known()}; rename the file or pass format=...", source)
+                             f"{_known()}; rename the file with one of these suffixes (in "
+                             "Python, or pass format=NAME)", source)
     if speaker is not None or tier is not None:
         if not isinstance(fmt, TextGridFormat):
             raise AlignmentError(f"--speaker and --tier choose tiers of a TextGrid; this is a "
