@@ -11,6 +11,7 @@ import subprocess
 import sys
 import threading
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import av
 import pytest
@@ -116,3 +117,22 @@ def test_bad_options_exit_2_before_any_video(tmp_path, monkeypatch, capsys, comm
     assert re.search(message, err), err
     assert not (tmp_path / "out.mp4").exists()
     assert [p.name for p in tmp_path.iterdir()] == []  # nothing at all was written
+
+
+def test_synth_reads_a_multi_speaker_textgrid_with_speaker(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    grid = Path(__file__).resolve().parents[1] / "alignment" / "fixtures" / "mfa" / \
+        "two_speakers.TextGrid"
+    base = ["synth", "--method", "dvm", "--alignment", str(grid), "--lang", "en", "--quiet",
+            "-o", "out.mp4", "--cues", "a.json"]
+    assert main(base) == 2
+    err = capsys.readouterr().err
+    assert "'KY25A'" in err and "'IVR'" in err and "--speaker NAME" in err
+    assert not (tmp_path / "out.mp4").exists()
+    assert main([*base, "--speaker", "IVR"]) == 0, capsys.readouterr().err
+    data = json.loads((tmp_path / "a.json").read_text())
+    assert data["metadata"]["duration"] == 1.2  # the TextGrid's 1.2 s, 30 frames
+    assert data["metadata"]["soundFile"] == ""  # an alignment without --audio: no sound
+    shapes = [c["value"] for c in data["mouthCues"]]
+    assert "A" in shapes and "D" in shapes  # IVR's "mom": M AA M
+    assert "G" not in shapes and "H" not in shapes  # not KY25A's "bin blue" (B IH N B L UW)

@@ -131,8 +131,9 @@ def write_requested_cues(args: argparse.Namespace, track: MouthTrack, *,
                          sound_file: str | os.PathLike | None = None) -> list[Path]:
     """Write the files asked for by :func:`add_cue_arguments` options.
 
-    ``sound_file`` (recorded in Rhubarb JSON/XML ``soundFile``) defaults to ``args.audio``
-    when given, else to the video written (``args.output``: the mp4 carries the audio).
+    ``sound_file`` (recorded in Rhubarb JSON/XML ``soundFile``) defaults to ``args.audio``;
+    ``synth`` and ``say`` pass the audio given, else the video written when it has sound (the
+    mp4 carries it).
 
     Returns
     -------
@@ -147,7 +148,7 @@ def write_requested_cues(args: argparse.Namespace, track: MouthTrack, *,
     targets = check_cue_arguments(args)
     options = cue_options(args)
     if sound_file is None:
-        sound_file = getattr(args, "audio", None) or getattr(args, "output", None)
+        sound_file = getattr(args, "audio", None)
     for exporter, path in targets:
         exporter.export(track, path, sound_file=sound_file, options=options)
     return [Path(p) for _, p in targets]
