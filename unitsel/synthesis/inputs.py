@@ -151,7 +151,8 @@ def read_checked_alignment(path: str | Path, lang: str, *, speaker: str | None =
     from unitsel.alignment import read_alignment
     from unitsel.errors import AlignmentError
 
-    utterance = read_alignment(path, lang, speaker=speaker, tier=tier)
+    chosen = {k: v for k, v in (("speaker", speaker), ("tier", tier)) if v is not None}
+    utterance = read_alignment(path, lang, **chosen)
     if not len(utterance):
         raise AlignmentError("the alignment has no units", path=str(path))
     try:
