@@ -67,10 +67,13 @@ MAX_UNRELIABLE_SHARE = 0.5
 
 @dataclass(frozen=True)
 class RecordingJob:
-    """One recording to index: the video and its alignment."""
+    """One recording to index: the video and its alignment (``speaker``/``tier``: which tiers
+    of a TextGrid to read, as for :func:`unitsel.alignment.read_alignment`)."""
 
     video: Path
     alignment: Path
+    speaker: str | None = None
+    tier: str | None = None
 
     @property
     def name(self) -> str:
@@ -217,7 +220,7 @@ def read_recording_alignment(job: RecordingJob, language: str) -> Utterance:
 
     if not job.alignment.is_file():
         raise AlignmentError("no such alignment file", path=str(job.alignment))
-    utterance = read_alignment(job.alignment, language)
+    utterance = read_alignment(job.alignment, language, speaker=job.speaker, tier=job.tier)
     if not len(utterance):
         raise AlignmentError("the alignment has no units", path=str(job.alignment))
     try:
@@ -462,7 +465,7 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
         result.notes.extend(writer.notes)
         todo = []
         for job, utterance in ready:
-            if writer.has_recording(str(job.video.absolute())):
+            if writer.has_recording(absolute_path(job.video)):
                 result.failures.append(BuildFailure(
                     job.name, f"already in the corpus {output}; rebuild without --append to "
                               "replace it"))
@@ -492,7 +495,7 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
             if result.failures:  # checked only to list every failure: nothing is kept
                 continue
             _absolute_paths(track)
-            writer.add_recording(track, clips, alignment_path=str(job.alignment.absolute()))
+            writer.add_recording(track, clips, alignment_path=absolute_path(job.alignment))
             result.recordings += 1
             result.frames += track.n_frames
             result.lost_frames += int(np.count_nonzero(track.lost))
@@ -517,11 +520,16 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
         writer.commit()
 
 
+def absolute_path(path: str | os.PathLike) -> str:
+    """``path`` made absolute and normalised (``a/../b`` → ``b``; symlinks are kept)."""
+    return os.path.abspath(path)
+
+
 def _absolute_paths(track: RecordingTrack) -> None:
     """Store absolute media paths, so the corpus finds its recordings from any folder."""
-    track.path = str(Path(track.path).absolute())
+    track.path = absolute_path(track.path)
     if track.audio is not None:
-        track.audio = replace(track.audio, path=str(Path(track.audio.path).absolute()))
+        track.audio = replace(track.audio, path=absolute_path(track.audio.path))
 
 
 def _check_track(track: RecordingTrack, job: RecordingJob) -> None:

@@ -11,14 +11,14 @@ from __future__ import annotations
 import argparse
 import json
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 from unitsel import __version__
 from unitsel.cli.boundary import run_command
-from unitsel.cli.synth import add_synth_command
+from unitsel.cli.synth import add_synth_command, add_tier_arguments, check_tier_arguments
 from unitsel.errors import UnitselError
-from unitsel.files import check_output_file, write_stdout
+from unitsel.files import write_stdout
 from unitsel.text.utterance import Utterance
 
 SAMPLE_SENTENCE = "你好，欢迎使用视觉语音合成。"
@@ -33,24 +33,27 @@ def _add_units(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("text", nargs="?", help="Mandarin (Hanzi or tone-numbered pinyin) or English")
     p.add_argument("--alignment", metavar="FILE", help="read units from an alignment instead")
+    add_tier_arguments(p)
     p.add_argument("--lang", choices=("zh", "en"), default=None,
                    help="language (default: zh; en for GRID .align files)")
     p.add_argument("--rate", type=float, default=1.0,
                    help="speaking-rate factor for text input (2 = twice as fast)")
     p.add_argument("--format", choices=("table", "json", "textgrid"), default="table")
-    p.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="write here instead of stdout ('-': stdout; a FIFO is written in place)")
     p.set_defaults(run=_run_units)
 
 
 def _utterance_from_args(args: argparse.Namespace) -> Utterance:
     if args.alignment and args.text:
         raise UnitselError("give either TEXT or --alignment FILE, not both")
+    check_tier_arguments(args)
     if args.alignment:
         from unitsel.alignment import read_alignment
 
         # GRID .align files are English by definition; everything else defaults to Mandarin.
         lang = args.lang or ("en" if str(args.alignment).lower().endswith(".align") else "zh")
-        return read_alignment(args.alignment, lang)
+        return read_alignment(args.alignment, lang, speaker=args.speaker, tier=args.tier)
     if args.text is None:
         raise UnitselError("give a TEXT to convert (or --alignment FILE); "
                            f"for example: unitsel units \"{SAMPLE_SENTENCE}\"")
@@ -61,44 +64,40 @@ def _utterance_from_args(args: argparse.Namespace) -> Utterance:
     return text_to_utterance(args.text, args.lang or "zh", rate=args.rate)
 
 
+def _check_output(output: str | None) -> None:
+    if output:
+        from unitsel.export.output import check_output_path
+
+        check_output_path(output, "output")
+
+
 def _run_units(args: argparse.Namespace) -> int:
-    if args.output:
-        check_output_file(args.output, "units")
+    _check_output(args.output)
     utterance = _utterance_from_args(args)
     if args.format == "table":
         _emit(args.output, utterance.describe() + "\n")
     elif args.format == "json":
-        _emit(args.output, json.dumps(utterance.to_dict(), ensure_ascii=False, indent=1) + "\n")
+        _emit(args.output, json.dumps(utterance.to_dict(details=True), ensure_ascii=False,
+                                      indent=1) + "\n")
     else:
         from unitsel.alignment.textgrid import write_textgrid
 
-        if args.output:
-            _atomic_write(Path(args.output), lambda tmp: write_textgrid(utterance, tmp))
-        else:
-            with tempfile.TemporaryDirectory() as d:
-                tmp = Path(d) / "units.TextGrid"
-                write_textgrid(utterance, tmp)
-                write_stdout(tmp.read_text(encoding="utf-8"))
+        with tempfile.TemporaryDirectory() as d:
+            tmp = Path(d) / "units.TextGrid"
+            write_textgrid(utterance, tmp)
+            _emit(args.output, tmp.read_text(encoding="utf-8"))
     return 0
 
 
 def _emit(output: str | None, text: str) -> None:
+    """``text`` to ``output`` (stdout without one or for ``-``; a FIFO or device in place; a
+    regular file atomically)."""
     if output:
-        _atomic_write(Path(output), lambda tmp: tmp.write_text(text, encoding="utf-8"))
+        from unitsel.export.output import write_output
+
+        write_output(output, text, "output")
     else:
         write_stdout(text)
-
-
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Write through a temporary file beside the target and rename when complete (a symlink's
-    target; FIFOs, devices and ``-`` are written directly: ``unitsel.files``)."""
-    from unitsel.files import write_atomically
-
-    check_output_file(path, "output")
-    try:
-        write_atomically(path, write)
-    except OSError as error:
-        raise UnitselError(f"{path}: cannot write there ({error.strerror or error})") from None
 
 
 def _add_select(sub: argparse._SubParsersAction) -> None:
@@ -118,6 +117,7 @@ def _add_select(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-c", "--corpus", required=True, metavar="CORPUS",
                    help="corpus directory (written by `corpus-tools build`)")
     p.add_argument("--alignment", metavar="FILE", help="read the target units from an alignment")
+    add_tier_arguments(p)
     p.add_argument("--lang", choices=("zh", "en"), default=None,
                    help="language of the input (default: the corpus's)")
     add_search_weights(p)
@@ -149,14 +149,15 @@ def _run_select(args: argparse.Namespace) -> int:
         raise UnitselError("give either TEXT or --alignment FILE, not both")
     if not args.alignment and args.text is None:
         raise UnitselError("give a TEXT to select clips for (or --alignment FILE)")
-    if args.output:
-        check_output_file(args.output, "selection")
+    check_tier_arguments(args)
+    _check_output(args.output)
     with Corpus.open(args.corpus) as corpus:
         lang = args.lang or corpus.language
         if args.alignment:
             from unitsel.alignment import read_alignment
 
-            utterance = read_alignment(args.alignment, lang)
+            utterance = read_alignment(args.alignment, lang, speaker=args.speaker,
+                                       tier=args.tier)
         else:
             from unitsel.text import text_to_utterance
 

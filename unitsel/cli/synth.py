@@ -4,7 +4,8 @@ Registered on the ``unitsel`` command by :func:`add_synth_command`.
 
 Cues
     The result's mouth track (``result.cues``, a :class:`unitsel.export.track.MouthTrack`) is
-    written by the ``--cues`` options of :mod:`unitsel.cli.cues` after the video is saved.
+    written by the ``--cues`` options of :mod:`unitsel.cli.cues` after the video is saved; the
+    options are checked with the others before any work.
 """
 
 from __future__ import annotations
@@ -13,7 +14,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from unitsel.cli.cues import add_cue_arguments, check_requested_cues, write_requested_cues
+from unitsel.cli.cues import (
+    add_cue_arguments,
+    check_cue_arguments,
+    write_requested_cues,
+)
 from unitsel.errors import UnitselError
 from unitsel.files import write_stdout
 
@@ -30,6 +35,24 @@ def add_search_weights(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--beta", type=float, default=DEFAULT_BETA,
                         help="weight of the trajectory-guide term, >= 0 (0: the seed's cost; "
                         f"default {DEFAULT_BETA})")
+
+
+def add_tier_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--speaker NAME`` and ``--tier NAME`` (which tiers of a TextGrid alignment to read)."""
+    parser.add_argument("--speaker", metavar="NAME", default=None,
+                        help="in a multi-speaker TextGrid (MFA's 'NAME - phones' tiers), the "
+                        "speaker to read")
+    parser.add_argument("--tier", metavar="NAME", default=None,
+                        help="the TextGrid tier with the phone labels (default: 'phones', "
+                        "else the only interval tier)")
+
+
+def check_tier_arguments(args: argparse.Namespace) -> None:
+    """``--speaker``/``--tier`` need an ``--alignment`` (checked before any work)."""
+    for flag in ("speaker", "tier"):
+        if getattr(args, flag, None) is not None and not getattr(args, "alignment", None):
+            raise UnitselError(f"--{flag} chooses tiers of the --alignment FILE: give one "
+                               "(a TextGrid)")
 
 
 def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -55,6 +78,7 @@ def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
                    help="timed units to follow (TextGrid, .lab, .json, GRID .align)")
     p.add_argument("--audio", metavar="FILE",
                    help="sound to mux: wav, mp3, flac, or a video's audio track")
+    add_tier_arguments(p)
     p.add_argument("--fit-audio", action="store_true",
                    help="pad or trim audio much shorter or longer than the alignment "
                    "(otherwise an error)")
@@ -142,11 +166,12 @@ def check_synth_args(args: argparse.Namespace) -> None:
     morph = getattr(args, "morph_frames", None)
     if morph is not None and not 0 <= morph <= MAX_MORPH_FRAMES:
         raise UnitselError(f"--morph-frames must be in 0..{MAX_MORPH_FRAMES}, got {morph}")
+    check_tier_arguments(args)
     if args.output:
         check_video_path(args.output)
     else:
         check_frames_dir(args.frames)
-    check_requested_cues(args)
+    check_cue_arguments(args)
 
 
 def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> int:
@@ -158,7 +183,7 @@ def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> 
     return a :class:`~unitsel.synthesis.result.VideoResult`, all that is used here.
     """
     result = synthesizer.synthesize(
-        text=args.text, alignment=getattr(args, "alignment", None),
+        text=args.text, **_alignment_input(synthesizer, args),
         audio=getattr(args, "audio", None), lang=args.lang, no_audio=args.no_audio,
         fit_audio=getattr(args, "fit_audio", False), rate=args.rate)
     for note in result.notes:
@@ -170,17 +195,41 @@ def synthesize_and_save(synthesizer, args: argparse.Namespace, command: str) -> 
     finally:
         if bar is not None:
             bar.close()
-    written = write_requested_cues(args, result.cues)
+    written = write_requested_cues(args, result.cues, sound_file=_sound_file(args, result))
     # the video or cues may go to standard output: then the summary goes to stderr
     to_stdout = any(str(p) in ("-", "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1")
                     for p in [args.output, *(getattr(args, "cues", None) or [])])
     lines = [f"{result.summary()} -> {args.output or str(Path(args.frames)) + '/'}",
-             *(f"cues -> {path}" for path in written)]
+             *(f"cues -> {'stdout' if str(path) == '-' else path}" for path in written)]
     if to_stdout:
         print("\n".join(lines), file=sys.stderr)
     else:
         write_stdout("\n".join(lines) + "\n")
     return 0
+
+
+def _sound_file(args: argparse.Namespace, result) -> str | None:
+    """What Rhubarb's ``soundFile`` names: the audio given, else the written file that carries
+    the sound (the mp4, or ``audio.wav`` beside the frames); None without sound."""
+    if getattr(args, "audio", None):
+        return args.audio
+    if result.audio is None:
+        return None
+    from unitsel.media.encode import AUDIO_FILE
+
+    return args.output or str(Path(args.frames) / AUDIO_FILE)
+
+
+def _alignment_input(synthesizer, args: argparse.Namespace) -> dict:
+    """``alignment=FILE`` for ``synthesize``, or the units read with ``--speaker``/``--tier``."""
+    path = getattr(args, "alignment", None)
+    speaker, tier = getattr(args, "speaker", None), getattr(args, "tier", None)
+    if path is None or (speaker is None and tier is None):
+        return {"alignment": path}
+    from unitsel.synthesis.inputs import read_checked_alignment
+
+    lang = args.lang or getattr(synthesizer, "lang", None) or synthesizer.corpus.language
+    return {"utterance": read_checked_alignment(path, lang, speaker=speaker, tier=tier)}
 
 
 def _progress(total: int, quiet: bool):
@@ -192,5 +241,6 @@ def _progress(total: int, quiet: bool):
                 dynamic_ncols=True, disable=None, leave=False)
 
 
-__all__ = ["add_search_weights", "add_synth_command", "check_synth_args", "run",
+__all__ = ["add_search_weights", "add_synth_command", "add_tier_arguments", "check_synth_args",
+           "check_tier_arguments", "run",
            "synthesize_and_save", "synthesize_from_corpus"]

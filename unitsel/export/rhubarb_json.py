@@ -14,9 +14,11 @@ Rhubarb's ``README.adoc`` (DanielSWolf/rhubarb-lip-sync)::
       ]
     }
 
-``soundFile`` is the absolute path of the audio (empty when the synthesis has none),
-``duration`` the length truncated to 0.01 s; each cue's end is the next cue's start, the first
-starts at 0 and the last ends at ``duration``. Like Rhubarb we write the text by hand to keep
+``soundFile`` is the absolute path of the audio: the commands give the audio file the user
+gave, else the written mp4 (which carries the sound), empty without sound. ``duration`` is the
+video's length (:attr:`~unitsel.export.track.MouthTrack.media_duration`) truncated to 0.01 s, as
+Rhubarb's is its recording's; each cue's end is the next cue's start, the first starts at 0 and
+the last ends at ``duration``. Like Rhubarb we write the text by hand to keep
 its layout (times with two decimals, one cue per line). Shapes come from
 :mod:`unitsel.export.rhubarb_shapes` (DESIGN.md §1).
 """
@@ -27,7 +29,8 @@ import json
 import os
 
 from unitsel.export.base import Exporter
-from unitsel.export.rhubarb_shapes import centisecond_timeline, format_centiseconds, shape_timeline
+from unitsel.export.options import CueOptions
+from unitsel.export.rhubarb_shapes import format_centiseconds, rhubarb_cues
 from unitsel.export.track import MouthTrack
 
 
@@ -41,8 +44,9 @@ class RhubarbJsonExporter(Exporter):
     suffix = ".json"
     description = "Rhubarb Lip Sync JSON mouth cues ({metadata, mouthCues}), for web and games"
 
-    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None) -> str:
-        cues = centisecond_timeline(shape_timeline(track), track.duration)
+    def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
+                options: CueOptions | None = None) -> str:
+        cues = rhubarb_cues(track, options)
         sound = json.dumps(sound_file_path(sound_file), ensure_ascii=False)
         rows = ",\n".join(
             f'    {{ "start": {format_centiseconds(c.start)}, "end": '

@@ -163,8 +163,10 @@ def open_audio(audio: str | Path | AudioTrack | None) -> AudioTrack | None:
     return AudioTrack.from_file(audio)
 
 
-def read_checked_alignment(path: str | Path, lang: str) -> Utterance:
-    """The timed units of an alignment file, refused when empty or inconsistent.
+def read_checked_alignment(path: str | Path, lang: str, *, speaker: str | None = None,
+                           tier: str | None = None) -> Utterance:
+    """The timed units of an alignment file, refused when empty or inconsistent (``speaker``
+    and ``tier`` as for :func:`unitsel.alignment.read_alignment`).
 
     Raises
     ------
@@ -174,7 +176,8 @@ def read_checked_alignment(path: str | Path, lang: str) -> Utterance:
     from unitsel.alignment import read_alignment
     from unitsel.errors import AlignmentError
 
-    utterance = read_alignment(path, lang)
+    chosen = {k: v for k, v in (("speaker", speaker), ("tier", tier)) if v is not None}
+    utterance = read_alignment(path, lang, **chosen)
     if not len(utterance):
         raise AlignmentError("the alignment has no units", path=str(path))
     try:
