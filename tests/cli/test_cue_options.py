@@ -88,7 +88,7 @@ BAD_OPTIONS = [
     (["--cues", "cues.txt"], "cannot tell the cue format"),
     (["--cues", "cues.json", "--cues-format", "srt"], "unknown cue format 'srt'"),
     (["--cues", "missing/cues.json"], "the folder missing does not exist"),
-    (["--cues", ".", "--cues-format", "rhubarb-tsv"], "this is a folder"),
+    (["--cues", ".", "--cues-format", "rhubarb-tsv"], "is a folder; give a file name"),
     (["--cues", "-"], "standard output has no suffix"),
     (["--cues", "out.mp4", "--cues-format", "rhubarb-tsv"], "the video's -o path"),
     (["--cues", "a.json", "--extended-shapes", "GZ"], "'Z' is not a Rhubarb mouth shape"),

@@ -544,7 +544,7 @@ def test_export_cues_errors(tmp_path):
         export_cues(track, tmp_path / "out.txt")
     with pytest.raises(UnitselError, match="does not exist"):
         export_cues(track, tmp_path / "missing" / "out.json")
-    with pytest.raises(UnitselError, match="this is a folder"):
+    with pytest.raises(UnitselError, match="is a folder; give a file name"):
         export_cues(track, tmp_path, "rhubarb-json")
     export_cues(track, tmp_path / "out.txt", "rhubarb-tsv")
     assert (tmp_path / "out.txt").read_text() == "0.00\tX\n0.20\tX\n"

@@ -96,7 +96,7 @@ def test_symlink_to_a_fifo_writes_the_fifo(tmp_path):
 def test_paths_checked_before_writing(tmp_path):
     check_output_path(tmp_path / "fine.tsv")
     check_output_path("-")
-    with pytest.raises(UnitselError, match="this is a folder"):
+    with pytest.raises(UnitselError, match="is a folder; give a file name"):
         check_output_path(tmp_path, "cues")
     with pytest.raises(UnitselError, match=r"the folder .*missing does not exist"):
         check_output_path(tmp_path / "missing" / "a.tsv")
