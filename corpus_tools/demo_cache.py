@@ -9,9 +9,10 @@ cache directory and reused afterwards:
   ``demo-LANG.json`` says which unitsel version built it with which settings;
 - ``$UNITSEL_DEMO_SENTENCES`` sets how many sentences it records (default
   :data:`corpus_tools.demo_corpus.DEFAULT_SENTENCES`; fewer build faster and cover less);
-- it is rebuilt when unitsel's version changes, when the settings differ, with ``--rebuild``,
-  and when the cached corpus does not open or its arrays do not match its index (a corrupted
-  cache is detected and rebuilt, never used).
+- it is rebuilt when unitsel's version or the demo speaker's
+  (:data:`corpus_tools.demo_corpus.SPEAKER_VERSION`) changes, when the settings differ, with
+  ``--rebuild``, and when the cached corpus does not open or its arrays do not match its index
+  (a corrupted cache is detected and rebuilt, never used).
 
 """
 
@@ -22,7 +23,12 @@ import os
 import sys
 from pathlib import Path
 
-from corpus_tools.demo_corpus import DEFAULT_SENTENCES, build_demo_corpus, speech_available
+from corpus_tools.demo_corpus import (
+    DEFAULT_SENTENCES,
+    SPEAKER_VERSION,
+    build_demo_corpus,
+    speech_available,
+)
 from unitsel import __version__
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
@@ -43,8 +49,8 @@ def _settings(language: str) -> dict:
     except ValueError:
         raise UnitselError(
             f"UNITSEL_DEMO_SENTENCES must be a whole number, got {sentences!r}") from None
-    return {"unitsel": __version__, "language": language, "sentences": sentences,
-            "seed": 0, "speech": speech_available()}
+    return {"unitsel": __version__, "speaker": SPEAKER_VERSION, "language": language,
+            "sentences": sentences, "seed": 0, "speech": speech_available()}
 
 
 def _usable(corpus_path: Path, stamp: Path, settings: dict) -> str | None:

@@ -52,6 +52,10 @@ DEFAULT_SENTENCES = 60
 FPS = 25
 #: x264 constant rate factor of the recordings (visually lossless for this content).
 CRF = 18
+#: Version of the demo speaker's look and motion (photo preparation, mesh, mouth, targets);
+#: raised whenever its recordings change, so that cached demo corpora are rebuilt.
+#: 2: native 512×512 frames, smoothed smile creases, perioral mesh, narrower rounding.
+SPEAKER_VERSION = 2
 
 CSV_COLUMNS = ("frame", "time", "outer_height", "inner_height", "width", "jaw", "protrusion",
                "blink")
@@ -283,6 +287,7 @@ def build_demo_corpus(
 __all__ = [
     "CSV_COLUMNS",
     "DEFAULT_SENTENCES",
+    "SPEAKER_VERSION",
     "DemoCorpusResult",
     "DemoRecording",
     "build_demo_corpus",

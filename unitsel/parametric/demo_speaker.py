@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 
 from unitsel.face.canonical import apply_transform, compose, invert_transform
-from unitsel.parametric.dvm import PARAMETERS, ParameterTrack
+from unitsel.parametric.dvm import PARAMETERS, PROTRUSION, ParameterTrack
 from unitsel.parametric.mouth_paint import paint_mouth, tint_lips
 from unitsel.parametric.photo import FRAME_SIZE, prepared_face
 from unitsel.render.mesh import piecewise_affine_warp
@@ -200,7 +200,8 @@ class DemoSpeaker:
                                       degenerate="least_squares", tolerance=FLAT_TOLERANCE,
                                       border_mode=cv2.BORDER_REFLECT)
         to_image = compose(pose, invert_transform(face.to_canonical))
-        tint_lips(image, canonical, to_image, face.lip_colour)
+        tint_lips(image, canonical, to_image, face.lip_colour,
+                  float(np.asarray(params, dtype=np.float64)[PROTRUSION]))
         paint_mouth(image, canonical, np.asarray(params, dtype=np.float64), to_image,
                     face.geometry, face.teeth_colour, face.lip_colour)
         return image, destination[:68]

@@ -79,9 +79,11 @@ Targets
     retroflexes and English postalveolars protrude slightly (e.g. P. Ladefoged and K. Johnson,
     *A Course in Phonetics*, ch. 1 and 9; S. Duanmu, *The Phonology of Standard Chinese*, ch. 2)
     — scaled into the ranges measured on GRID speaker 1 in canonical units (inner height
-    ~0.02–0.5, width 0.69–1.04; outer minus inner ~0.2). Jeffers & Barley's class 9 joins open
-    AA with close IY, so the DVM gives each English vowel of a broad class its own target
-    (:data:`ENGLISH_PHONEME_TARGETS`) and each diphthong a sequence
+    ~0.02–0.5, width 0.69–1.04; outer minus inner ~0.2); the Mandarin rounded and spread
+    vowels reach a little beyond that width range (u 0.62, i 1.04), so that the demo speaker
+    moved by them reads as rounded and spread to a landmark tracker too. Jeffers & Barley's
+    class 9 joins open AA with close IY, so the DVM gives each English vowel of a broad class
+    its own target (:data:`ENGLISH_PHONEME_TARGETS`) and each diphthong a sequence
     (:data:`ENGLISH_SEQUENCES`). These are defaults for a parametric baseline and the demo
     speaker, not measurements of one speaker.
 
@@ -237,14 +239,14 @@ MANDARIN_TARGETS: dict[int, VisemeTarget] = {
     8: _target("a ang", "open", 0.30, 0.42, 0.23, 0.93, 0.0),  # open [a]
     9: _target("ai an", "open", 0.24, 0.33, 0.23, 0.96, 0.0),  # front [a], spreading
     10: _target("ao", "open", 0.26, 0.36, 0.24, 0.80, 0.30),  # back [ɑ] closing to [u]
-    11: _target("e eng", "open", 0.15, 0.20, 0.22, 0.88, 0.0),  # mid back unrounded [ɤ]
+    11: _target("e eng", "open", 0.15, 0.20, 0.22, 0.94, 0.0),  # mid back unrounded [ɤ], spread
     12: _target("ei en", "spread", 0.12, 0.16, 0.22, 0.94, 0.0),  # mid front [e]/[ə]
     13: _target("er", "rounded", 0.12, 0.16, 0.24, 0.80, 0.30),  # r-coloured schwa
-    14: _target("i", "spread", 0.06, 0.08, 0.20, 1.00, 0.0),  # close front, spread
-    15: _target("o", "rounded", 0.16, 0.22, 0.27, 0.74, 0.75),  # mid back rounded
-    16: _target("ou", "rounded", 0.12, 0.17, 0.26, 0.75, 0.70),
-    17: _target("u", "rounded", 0.06, 0.07, 0.28, 0.68, 1.00),  # close back, rounded
-    18: _target("ü", "rounded", 0.05, 0.06, 0.27, 0.70, 0.90),  # close front, rounded
+    14: _target("i", "spread", 0.06, 0.08, 0.20, 1.04, 0.0),  # close front, spread
+    15: _target("o", "rounded", 0.16, 0.22, 0.27, 0.68, 0.75),  # mid back rounded
+    16: _target("ou", "rounded", 0.12, 0.17, 0.26, 0.69, 0.70),
+    17: _target("u", "rounded", 0.06, 0.07, 0.28, 0.62, 1.00),  # close back, rounded
+    18: _target("ü", "rounded", 0.05, 0.06, 0.27, 0.64, 0.90),  # close front, rounded
     19: _target("-i after zh ch sh r", "spread", 0.07, 0.09, 0.22, 0.84, 0.20),
 }
 

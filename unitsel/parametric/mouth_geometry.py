@@ -48,6 +48,9 @@ SMILE_KEPT = 0.6
 """Share of the photo's smile (corners above the seam) kept at rest: it speaks, not grins."""
 ROUNDING_UNSMILES = 0.8
 """Share of the remaining smile that full rounding takes away (pursed lips do not smile)."""
+ROUNDING_INSET = 0.3
+"""Share of the half width by which full rounding draws the inner corners further in: the
+opening of rounded lips is a small oval in the middle, not a slit from corner to corner."""
 JAW_SHARE = {4: 0.1, 5: 0.3, 6: 0.55, 7: 0.85, 8: 1.0, 9: 0.85, 10: 0.55, 11: 0.3, 12: 0.1}
 """Share of the jaw opening by which each jaw-line landmark moves down."""
 _MIRROR = {49: 53, 50: 52, 55: 59, 56: 58, 61: 63, 65: 67}
@@ -148,7 +151,7 @@ class MouthGeometry:
         corner = (self.seam_y - kept * smile
                   + CORNER_FOLLOW * (0.5 * (y62 + y66) - self.seam_y))
         half = 0.5 * width
-        inner_half = half * (1 - self.inset)
+        inner_half = half * max(1 - self.inset - ROUNDING_INSET * rounding, 0.2)
         upper_exponent = 1.0 - 0.4 * rounding  # lens (spread) .. ellipse (rounded)
         lower_exponent = 0.7 - 0.2 * rounding  # the lower lip hangs rounder
 
@@ -209,6 +212,7 @@ __all__ = [
     "JAW_SHARE",
     "K_JAW_UPPER",
     "K_UPPER",
+    "ROUNDING_INSET",
     "ROUNDING_UNSMILES",
     "SMILE_KEPT",
     "MouthGeometry",

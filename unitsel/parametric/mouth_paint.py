@@ -44,6 +44,8 @@ LIP_TINT_STRENGTH = 0.6
 CORNER_SHADOW = 0.35
 CORNER_SHADOW_RADIUS = 0.035
 """Darkening and Gaussian radius (canonical units) of the shadow in each mouth corner."""
+ROUNDED_CORNER_SHADOW = 0.15
+"""Extra corner darkening of fully rounded lips (the corners of pursed lips sit deeper)."""
 
 
 def smooth_closed_curve(points: np.ndarray, samples: int = 6) -> np.ndarray:
@@ -70,7 +72,7 @@ def smooth_closed_curve(points: np.ndarray, samples: int = 6) -> np.ndarray:
 
 
 def tint_lips(image: np.ndarray, canonical: np.ndarray, to_image: np.ndarray,
-              lip_colour: np.ndarray) -> None:
+              lip_colour: np.ndarray, rounding: float = 0.0) -> None:
     """Tint the lips (between the outer and inner contours) towards :data:`LIP_TINT`, keeping
     the photo's shading, in place.
 
@@ -84,6 +86,8 @@ def tint_lips(image: np.ndarray, canonical: np.ndarray, to_image: np.ndarray,
         Canonical frame → image pixels.
     lip_colour : ndarray, shape (3,)
         The photo's own lip colour (the tint is relative to it).
+    rounding : float
+        The frame's ``protrusion`` (0-1): deepens the corner shadow.
     """
     outer = smooth_closed_curve(apply_transform(to_image, canonical[48:60]))
     inner = smooth_closed_curve(apply_transform(to_image, canonical[60:68]))
@@ -106,9 +110,10 @@ def tint_lips(image: np.ndarray, canonical: np.ndarray, to_image: np.ndarray,
     # the corners of the mouth sit in a little shadow
     rows, cols = np.mgrid[y0:y1, x0:x1].astype(np.float32)
     radius = CORNER_SHADOW_RADIUS * pixels_per_unit(to_image)
+    darkening = CORNER_SHADOW + ROUNDED_CORNER_SHADOW * float(np.clip(rounding, 0.0, 1.0))
     for corner in apply_transform(to_image, canonical[[48, 54]]):
         d2 = (cols - corner[0]) ** 2 + (rows - corner[1]) ** 2
-        roi *= (1.0 - CORNER_SHADOW * np.exp(-0.5 * d2 / radius**2))[..., None]
+        roi *= (1.0 - darkening * np.exp(-0.5 * d2 / radius**2))[..., None]
     image[y0:y1, x0:x1] = np.clip(roi + 0.5, 0, 255).astype(np.uint8)
 
 
@@ -220,6 +225,7 @@ __all__ = [
     "LOWER_TEETH_JAW",
     "RIM_DARKENING",
     "RIM_WIDTH",
+    "ROUNDED_CORNER_SHADOW",
     "SEAM_CLOSED",
     "TEETH_HALF_WIDTH",
     "TONGUE",
