@@ -14,6 +14,8 @@ Protocol
       (:func:`corpus_tools.demo_corpus.render_recording`), the others make the corpus
       (:func:`corpus_tools.demo_corpus.build_demo_corpus`). The demo speaker is *moved by the
       default DVM*, so the DVM baseline is the generator itself there (an oracle, not a rival).
+      Its articulation table (bilabial closure, peak opening, rounding, per viseme class) is
+      :func:`benchmarks.articulation.demo_articulation`'s.
 
     The real recording and each synthesis are measured by the corpus builder's tracker and
     compared, planned and rendered (:mod:`benchmarks.measuring`: the metrics, the tracker
@@ -462,6 +464,9 @@ def run_quality(mode: str, work: Path, workers: int, seed: int, log: Log,
         demo = demo_dataset(size.demo_sentences, work, workers, seed, log)
         results["demo"] = run_dataset(demo, size, work, seed, log)
         results["demo"]["alpha_choice"] = choose_alpha(results["demo"]["per_sentence"])
+        from benchmarks.articulation import demo_articulation
+
+        results["demo"]["articulation"] = demo_articulation(demo, work, log)
     return results
 
 

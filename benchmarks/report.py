@@ -205,6 +205,12 @@ def _dataset_section(key: str, dataset: dict, figures: dict[str, str]) -> list[s
     lines += ["", "**α sweep** (one lattice per sentence, searched at every α):", ""]
     lines += sweep_table(dataset)
     lines += ["", *alpha_choice_text(dataset.get("alpha_choice", {}))]
+    if dataset.get("articulation"):
+        from benchmarks.articulation import articulation_tables
+
+        lines += ["", "**Articulation** (`benchmarks.articulation`: inner height and width "
+                  "over the eye distance, re-detected on the mp4; worst sentence):", ""]
+        lines += articulation_tables(dataset["articulation"], dataset["language"])
     if figures:
         lines += [""] + [f"![{name}]({file})" for name, file in figures.items()]
     return [*lines, ""]
@@ -313,6 +319,10 @@ def write_readme_section(results: dict, path: Path) -> None:
         lines += ["**Demo speaker (Mandarin)**, rendered output re-detected:", ""]
         lines += method_table(demo, "rendered", ("unitsel", "random", "static", "floor"),
                               ("lmd", "height_rmse", "height_r", "dtw"))
+        if demo.get("articulation"):
+            from benchmarks.articulation import articulation_tables
+
+            lines += ["", *articulation_tables(demo["articulation"], "zh")[:4]]
         lines += [""]
     if "speed" in results:
         keep = [r for r in results["speed"]["rows"] if r["floor"] is not None]

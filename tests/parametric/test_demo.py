@@ -221,12 +221,7 @@ def test_design_command(tmp_path, capsys):
 # --- the demo corpus ------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def demo(tmp_path_factory):
-    output = tmp_path_factory.mktemp("demo") / "corpus"
-    texts = ["爸爸妈妈去北京。", "我们看看博物馆", "五月的风吹过湖"]
-    result = demo_corpus.build_demo_corpus(output, "zh", texts=texts, seed=0)
-    return result
+# the ``demo`` fixture (3 sentences through the normal indexer) is in conftest.py
 
 
 @pytest.mark.data

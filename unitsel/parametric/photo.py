@@ -45,8 +45,8 @@ PERIORAL = (
     (48, -0.18, 0.0, 0.55), (54, 0.18, 0.0, 0.55),  # beside the corners
     (48, -0.14, 0.22, 0.45), (54, 0.14, 0.22, 0.45),  # below and outside them
     (49, -0.05, -0.07, 0.35), (53, 0.05, -0.07, 0.35), (51, 0.0, -0.07, 0.3),  # under the nose
-    (59, -0.05, 0.15, 0.5), (58, 0.0, 0.16, 0.5), (57, 0.0, 0.17, 0.5), (56, 0.0, 0.16, 0.5),
-    (55, 0.05, 0.15, 0.5),  # above the chin
+    (59, -0.05, 0.17, 0.8), (58, 0.0, 0.18, 0.8), (57, 0.0, 0.19, 0.8), (56, 0.0, 0.18, 0.8),
+    (55, 0.05, 0.17, 0.8),  # above the chin
 )
 """Perioral mesh points: ``(lip landmark, dx, dy, share)`` — placed ``(dx, dy)`` (canonical
 units) from the lip landmark at rest, moving by ``share`` of that landmark's displacement."""
