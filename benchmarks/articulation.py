@@ -3,10 +3,12 @@
 The figures, on a video re-detected by the corpus builder's tracker and the units it shows
 (definitions as the independent meter ``../shared/meters/articulation.py``, so that the two
 agree; that meter is not imported)
-    Per frame, from the tracker's 68 image landmarks: inner height = mean of |61-67|, |62-66|,
-    |63-65|, width = |48-54|, both over the distance between the eye centres (means of 36-41
-    and 42-47). Frame *k* shows ``(k + 0.5) / fps``; a unit owns the frames whose instant lies
-    in ``[start, end)``.
+    Per frame, from the tracker's *raw* 68 image landmarks (:func:`raw_landmarks`:
+    :class:`unitsel.face.tracker.FaceTracker` frame by frame, without the corpus builder's
+    temporal smoothing, which would fill in a closure held for one or two frames): inner
+    height = mean of |61-67|, |62-66|, |63-65|, width = |48-54|, both over the distance between
+    the eye centres (means of 36-41 and 42-47). Frame *k* shows ``(k + 0.5) / fps``; a unit
+    owns the frames whose instant lies in ``[start, end)``.
 
     - **rest**: median height over the silent frames (10th percentile when there are none);
     - **closure** of each bilabial unit (b p m; English B P M): the lowest height over the
@@ -166,20 +168,36 @@ def meets_targets(figures: dict[str, Any]) -> dict[str, bool]:
             "face_found": figures["face_found"] >= TARGETS["face_found"]}
 
 
-def measure_video(path: Path, utterance) -> dict[str, Any]:
-    """:func:`articulation` of a video measured by the corpus builder's tracker."""
-    from benchmarks.measuring import measure_reference
+def raw_landmarks(path: Path) -> tuple[np.ndarray, float]:
+    """Unsmoothed landmarks of every frame of a video, (F, 68, 2) image pixels (NaN where the
+    face is lost), and its frame rate: the corpus builder's tracker, frame by frame."""
+    import cv2
 
-    reference = measure_reference(path)
-    height, width = lip_figures(reference.image_landmarks)
-    return articulation(height, width, utterance, reference.fps, reference.lost)
+    from unitsel.face.tracker import FaceTracker
+    from unitsel.media.video import VideoReader
+
+    tracker = FaceTracker()
+    out = []
+    with VideoReader(path) as reader:
+        fps = float(reader.info.fps)
+        for _, rgb in reader.frames():
+            found = tracker.update(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)).landmarks
+            out.append(np.full((68, 2), np.nan) if found is None else found)
+    return (np.array(out, dtype=np.float64) if out else np.zeros((0, 68, 2))), fps
+
+
+def measure_video(path: Path, utterance) -> dict[str, Any]:
+    """:func:`articulation` of a video (:func:`raw_landmarks`) showing ``utterance``."""
+    landmarks, fps = raw_landmarks(path)
+    height, width = lip_figures(landmarks)
+    return articulation(height, width, utterance, fps, np.isnan(landmarks[:, 0, 0]))
 
 
 def demo_articulation(dataset, work: Path, log=None) -> dict[str, Any]:
     """The table's rows on the quality suite's demo dataset (module docstring)."""
-    from benchmarks.measuring import measure_reference, render_and_measure
     from unitsel.alignment import read_alignment
     from unitsel.corpus import Corpus
+    from unitsel.media.encode import encode_video
     from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BETA
     from unitsel.select.lattice import build_lattice
     from unitsel.synthesizer import Synthesizer
@@ -190,17 +208,14 @@ def demo_articulation(dataset, work: Path, log=None) -> dict[str, Any]:
         try:
             for held in dataset.held_out:
                 utterance = read_alignment(held.alignment, dataset.language)
-                reference = measure_reference(held.video)
-                height, width = lip_figures(reference.image_landmarks)
-                recordings.append(articulation(height, width, utterance, reference.fps,
-                                               reference.lost))
+                recordings.append(measure_video(held.video, utterance))
                 selection = build_lattice(corpus, utterance).select(alpha=DEFAULT_ALPHA,
                                                                     beta=DEFAULT_BETA)
                 result = synthesizer.render(utterance, selection)
-                rendered = render_and_measure(result, reference, work, keep=True)
-                height, width = lip_figures(rendered.image_landmarks)
-                lost = ~np.isfinite(rendered.lips).all(axis=1)
-                selected.append(articulation(height, width, utterance, result.fps, lost))
+                path = work / "articulation.mp4"
+                encode_video((layer.image for layer in result.layers()), path, result.fps)
+                selected.append(measure_video(path, utterance))
+                path.unlink(missing_ok=True)
                 if log:
                     log(f"demo articulation {held.name}: recording closure "
                         f"{recordings[-1]['closure']:.3f}, unit selection "
@@ -262,4 +277,5 @@ __all__ = [
     "measure_video",
     "meets_targets",
     "pool",
+    "raw_landmarks",
 ]
