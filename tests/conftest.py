@@ -35,6 +35,20 @@ def small_grid_corpus(tmp_path_factory) -> Path:
     return root / "CORPUS"
 
 
+#: The sentences of the small demo corpus shared by the demo-speaker tests.
+DEMO_TEXTS = ("爸爸妈妈去北京。", "我们看看博物馆", "五月的风吹过湖")
+
+
+@pytest.fixture(scope="session")
+def demo(tmp_path_factory):
+    """A demo corpus of :data:`DEMO_TEXTS` (``DemoCorpusResult``), built once through the
+    normal indexer."""
+    from corpus_tools import demo_corpus
+
+    output = tmp_path_factory.mktemp("demo") / "corpus"
+    return demo_corpus.build_demo_corpus(output, "zh", texts=list(DEMO_TEXTS), seed=0)
+
+
 def pytest_collection_modifyitems(items) -> None:
     """Mark every test that draws on the small GRID corpus as ``data`` (the module-level
     ``pytestmark`` of the integration modules marks the rest): ``pytest -m "not data"`` runs the

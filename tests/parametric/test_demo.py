@@ -221,7 +221,7 @@ def test_design_command(tmp_path, capsys):
 # --- the demo corpus ------------------------------------------------------------------------
 
 
-# the ``demo`` fixture (3 sentences through the normal indexer) is in conftest.py
+# the ``demo`` fixture (3 sentences through the normal indexer) is in tests/conftest.py
 
 
 @pytest.mark.data
