@@ -10,14 +10,16 @@ The pieces
 Rendering one frame
     Head motion is a slow similarity wobble of the face (sums of sines, ~1° and ~1.5 pixels,
     seeded); blinks come every 2–5.5 s (seeded), ~0.25 s long. The photo is warped through its
-    triangulated mesh (the 68 landmarks, a ring of anchor points around the head that follows
-    the head but not the mouth, fixed points on the frame border) from the photo's own
+    triangulated mesh (the 68 landmarks, perioral points that follow part of the lips'
+    motion, a ring of anchor points around the head that follows the head but not the mouth,
+    fixed points on the frame border: :mod:`unitsel.parametric.photo`) from the photo's own
     positions to the frame's. The warp is piecewise affine (:mod:`unitsel.render.mesh`): OpenCV
     rasterises each destination triangle into a triangle index map, one affine map per triangle
     gives the source position of every pixel, and one ``cv2.remap`` samples the photo
     (bilinear, reflected at the border); triangles that collapse to a line (closed lips and
     eyes) take a least-squares map and are drawn first, so that their neighbours own the pixels
-    they share. Then the lips are tinted and the inner mouth is painted. A frame takes ~5 ms.
+    they share. Then the lips are tinted (their corners deeper in shadow as they round) and
+    the inner mouth is painted. A frame takes ~5 ms.
 """
 
 from __future__ import annotations

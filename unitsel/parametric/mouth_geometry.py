@@ -8,7 +8,8 @@ its photo to them)
     bow, the share of the thickness in the upper lip, the inset of the inner corners):
 
     - corners 48/54 at ``width / 2`` either side of the mouth's centre line, at one height;
-      inner corners 60/64 the photo's inset inwards;
+      inner corners 60/64 the photo's inset inwards, and further in as the lips round
+      (:data:`ROUNDING_INSET`: a small oval opening, not a slit from corner to corner);
     - the inner opening parts 62 from 66 by exactly ``inner_height``: the upper lip rises by
       ``K_UPPER * inner_height - K_JAW_UPPER * jaw`` (pulled down when the jaw opens but the
       lips stay shut), the lower lip drops by the rest; the other inner points lie on

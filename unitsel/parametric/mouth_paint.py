@@ -2,8 +2,9 @@
 
 The lips
     The photo's pale lips are tinted towards :data:`LIP_TINT` (its shading kept) with a little
-    shadow in each corner (:func:`tint_lips`), so that the lips and their corners read as such —
-    to a viewer and to dlib, whose width measurement follows the corners.
+    shadow in each corner, deeper as the lips round (:func:`tint_lips`), so that the lips and
+    their corners read as such — to a viewer and to dlib, whose width measurement follows the
+    corners.
 
 The inner mouth
     Inside the inner-lip contour (a centripetal Catmull-Rom curve through 60–67,
