@@ -10,14 +10,16 @@ The pieces
 Rendering one frame
     Head motion is a slow similarity wobble of the face (sums of sines, ~1° and ~1.5 pixels,
     seeded); blinks come every 2–5.5 s (seeded), ~0.25 s long. The photo is warped through its
-    triangulated mesh (the 68 landmarks, a ring of anchor points around the head that follows
-    the head but not the mouth, fixed points on the frame border) from the photo's own
+    triangulated mesh (the 68 landmarks, perioral points that follow part of the lips'
+    motion, a ring of anchor points around the head that follows the head but not the mouth,
+    fixed points on the frame border: :mod:`unitsel.parametric.photo`) from the photo's own
     positions to the frame's. The warp is piecewise affine (:mod:`unitsel.render.mesh`): OpenCV
     rasterises each destination triangle into a triangle index map, one affine map per triangle
     gives the source position of every pixel, and one ``cv2.remap`` samples the photo
     (bilinear, reflected at the border); triangles that collapse to a line (closed lips and
     eyes) take a least-squares map and are drawn first, so that their neighbours own the pixels
-    they share. Then the lips are tinted and the inner mouth is painted. A frame takes ~5 ms.
+    they share. Then the lips are tinted (their corners deeper in shadow as they round) and
+    the inner mouth is painted. A frame takes ~5 ms.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import cv2
 import numpy as np
 
 from unitsel.face.canonical import apply_transform, compose, invert_transform
-from unitsel.parametric.dvm import PARAMETERS, ParameterTrack
+from unitsel.parametric.dvm import PARAMETERS, PROTRUSION, ParameterTrack
 from unitsel.parametric.mouth_paint import paint_mouth, tint_lips
 from unitsel.parametric.photo import FRAME_SIZE, prepared_face
 from unitsel.render.mesh import piecewise_affine_warp
@@ -200,7 +202,8 @@ class DemoSpeaker:
                                       degenerate="least_squares", tolerance=FLAT_TOLERANCE,
                                       border_mode=cv2.BORDER_REFLECT)
         to_image = compose(pose, invert_transform(face.to_canonical))
-        tint_lips(image, canonical, to_image, face.lip_colour)
+        tint_lips(image, canonical, to_image, face.lip_colour,
+                  float(np.asarray(params, dtype=np.float64)[PROTRUSION]))
         paint_mouth(image, canonical, np.asarray(params, dtype=np.float64), to_image,
                     face.geometry, face.teeth_colour, face.lip_colour)
         return image, destination[:68]
