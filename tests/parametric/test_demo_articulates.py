@@ -82,9 +82,6 @@ def test_unit_selection_on_the_demo_corpus_opens_and_rounds(unit_selection):
     assert np.median(f["closures"]) <= TARGETS["closure"], f["closures"]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 12 item 4: the join morph cross-dissolves a "
-                   "two-frame bilabial between two joins (慢 of 慢慢 here), so its closure "
-                   "is lost in rendering; the corpus clip itself is closed")
 def test_unit_selection_on_the_demo_corpus_closes_every_bilabial(unit_selection):
     check(unit_selection, "unit selection on the demo corpus")
 

@@ -24,11 +24,12 @@ not cross-dissolved away"):
   happens in the unit that dictates the mouth least and a bilabial closure or a rounded vowel
   keeps its own frames (equal hardness: ``morph_frames`` on each side, the seed's symmetric
   cross-fade);
-- the parts of the two windows inside one run leave a stretch of it that no window reaches:
-  ``H`` frames, the hardness of its hardest unit (one frame when no hardness is given), so a
-  short closure keeps its frames at full weight while a short soft run may be blended through;
-  what a short run cannot take moves to the other side of the join where that has room, so
-  the join stays as slow as the window allows.
+- the parts of the two windows inside one run leave one frame of it that no window reaches
+  when the run holds a hard unit (:data:`HARD_UNIT`; every run when no hardness is given), so
+  a short closure keeps a frame at full weight while a short soft run may be blended through;
+  what a short run cannot take moves to the other side of the join where that has room (a
+  hard unit there still keeps one of its frames unblended), so the join stays as slow as the
+  window allows.
 """
 
 from __future__ import annotations
@@ -42,6 +43,11 @@ from unitsel.corpus.clips import ClipTimes, frame_centres, nearest_source_frames
 MAX_LAYERS = 4
 """At most this many runs are blended in one frame (more only with runs shorter than a frame
 inside a morph window; the lightest are dropped and the rest renormalised)."""
+
+
+HARD_UNIT = 0.6
+"""Hardness from which a unit dictates the mouth (the default bilabials, labiodentals and
+rounded vowels, DESIGN.md §4): a run holding one keeps a frame unblended by the join morph."""
 
 
 def join_ramp(x: np.ndarray, before: float, after: float | None = None) -> np.ndarray:
@@ -58,7 +64,8 @@ def join_ramp(x: np.ndarray, before: float, after: float | None = None) -> np.nd
 def join_windows(boundaries: np.ndarray, n_frames: int, morph_frames: float,
                  softness_before: np.ndarray | None = None,
                  softness_after: np.ndarray | None = None,
-                 keep: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 keep: np.ndarray | None = None, edge_before: np.ndarray | None = None,
+                 edge_after: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Frames ``before`` and ``after`` each join over which it is morphed (module docstring).
 
     Parameters
@@ -74,6 +81,9 @@ def join_windows(boundaries: np.ndarray, n_frames: int, morph_frames: float,
     keep : ndarray, shape (J + 1,), optional
         Frames of each run no window may reach into (default 1: every run shows a frame at
         full weight).
+    edge_before, edge_after : ndarray, shape (J,), optional
+        Frames of the target unit just before and just after each join (a hard one keeps one of
+        them unblended when a short neighbour's share of the window moves to its side).
 
     Returns
     -------
@@ -110,13 +120,21 @@ def join_windows(boundaries: np.ndarray, n_frames: int, morph_frames: float,
         inside = (after[r - 1] if r > 0 else 0.0) + (before[r] if r < n_joins else 0.0)
         return max(0.0, lengths[r] - kept[r] - inside)
 
-    # what a short run could not take moves to the other side of the join, where there is room
+    # what a short run could not take moves to the other side of the join where there is room;
+    # a hard unit at the join keeps one of its own frames unblended
+    soft = 1.0 - HARD_UNIT
+    edge_ahead = np.full(n_joins, np.inf) if edge_before is None else np.asarray(edge_before)
+    edge_behind = np.full(n_joins, np.inf) if edge_after is None else np.asarray(edge_after)
     for j in range(n_joins):
         deficit = 2.0 * morph_frames - before[j] - after[j]
         if deficit > 1e-9:
-            extra = min(deficit, room(j))
+            limit = room(j) if ahead[j] > soft else min(
+                room(j), max(0.0, edge_ahead[j] - 1.0 - before[j]))
+            extra = min(deficit, limit)
             before[j] += extra
-            after[j] += min(deficit - extra, room(j + 1))
+            limit = room(j + 1) if behind[j] > soft else min(
+                room(j + 1), max(0.0, edge_behind[j] - 1.0 - after[j]))
+            after[j] += min(deficit - extra, limit)
     return before, after
 
 
@@ -212,9 +230,11 @@ def time_warp(
         hardness = np.asarray(hardness, dtype=np.float64)
         softness = 1.0 - hardness
         soft_before, soft_after = softness[run_starts[1:] - 1], softness[run_starts[1:]]
-        keep = np.maximum.reduceat(hardness, run_starts)  # a run's hardest unit
+        # a run with a hard unit keeps a frame unblended; a soft run may be blended through
+        keep = (np.maximum.reduceat(hardness, run_starts) >= HARD_UNIT).astype(np.float64)
+    frames = (ends - starts) * fps
     before, after = join_windows(boundaries, n_frames, morph_frames, soft_before, soft_after,
-                                 keep)
+                                 keep, frames[run_starts[1:] - 1], frames[run_starts[1:]])
 
     rows = np.full((n_frames, MAX_LAYERS), -1, dtype=np.int64)
     weights = np.zeros((n_frames, MAX_LAYERS))
@@ -265,4 +285,4 @@ def time_warp(
                     join_frames=joins.astype(np.int64))
 
 
-__all__ = ["MAX_LAYERS", "TimeWarp", "join_ramp", "join_windows", "time_warp"]
+__all__ = ["HARD_UNIT", "MAX_LAYERS", "TimeWarp", "join_ramp", "join_windows", "time_warp"]
