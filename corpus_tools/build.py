@@ -6,7 +6,9 @@ lips, patches), check that the alignment fits the video, turn every aligned unit
 write it all with :class:`unitsel.corpus.CorpusWriter`. With several workers the recordings are
 measured in worker processes while the main process writes, in input order (so the same inputs
 always give the same unit ids). A recording that fails is reported and skipped; the others are
-still indexed. Statistics (``corpus_tools.stats``) are computed over the whole corpus at the end.
+still indexed. Once every recording is in, each one's mouth offset is estimated on its rest
+frames and removed (``corpus_tools.normalise``, DESIGN.md §4); statistics (``corpus_tools.stats``)
+are then computed over the whole, normalised corpus.
 
 Frame-centre rule
     Frame ``k`` (presentation time ``t_k``) shows the instant ``t_k + 0.5 / fps``, the centre of
@@ -23,7 +25,6 @@ Usable units
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
@@ -36,8 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
+from corpus_tools.normalise import RecordingMouth, mouth_offset, mouth_reference, recording_mouth
 from corpus_tools.recording import RecordingTrack
-from unitsel.corpus import CorpusWriter, UnitClip
+from unitsel.corpus import CorpusWriter, UnitClip, lip_summary
 from unitsel.errors import AlignmentError, UnitselError
 from unitsel.text.utterance import Utterance
 
@@ -140,11 +142,6 @@ def check_alignment_fits(utterance: Utterance, track: RecordingTrack, alignment:
             path=str(alignment))
 
 
-def _mean(values: np.ndarray) -> float:
-    values = values[np.isfinite(values)]
-    return float(values.mean()) if values.size else math.nan
-
-
 def unit_clips(utterance: Utterance, track: RecordingTrack) -> list[UnitClip]:
     """One :class:`UnitClip` per aligned unit (frame-centre rule, module docstring)."""
     centres = frame_centres(track)
@@ -155,7 +152,6 @@ def unit_clips(utterance: Utterance, track: RecordingTrack) -> list[UnitClip]:
     for i, unit in enumerate(utterance.units):
         first, n, short = frame_span(centres, unit.start, unit.end)
         s = slice(first, first + n)
-        outer, inner, width = lips[s, 0], lips[s, 1], lips[s, 2]
         usable, reason = True, None
         n_lost = int(lost[s].sum())
         n_unreliable = int(unreliable[s].sum())
@@ -174,11 +170,7 @@ def unit_clips(utterance: Utterance, track: RecordingTrack) -> list[UnitClip]:
             position=i, label=unit.label, kind=str(unit.kind), viseme=int(unit.viseme),
             tone=unit.tone, context=(ctx[-2], ctx[-1], ctx[1], ctx[2]),
             start=float(unit.start), end=float(unit.end), first_frame=first, n_frames=n,
-            short=short,
-            h_first=float(inner[0]), h_last=float(inner[-1]), h_mean=_mean(inner),
-            w_first=float(width[0]), w_last=float(width[-1]), w_mean=_mean(width),
-            o_first=float(outer[0]), o_last=float(outer[-1]), o_mean=_mean(outer),
-            usable=usable, reason=reason))
+            short=short, **lip_summary(lips[s]), usable=usable, reason=reason))
     return clips
 
 
@@ -325,6 +317,7 @@ def build_corpus(
     show_progress: bool = True,
     log: Callable[[str], None] | None = None,
     failures: Sequence[BuildFailure] = (),
+    normalise: bool = True,
 ) -> BuildResult:
     """Index ``jobs`` into the corpus directory ``output``.
 
@@ -342,6 +335,10 @@ def build_corpus(
         ``if __name__ == "__main__":``, as for any multiprocessing code).
     failures : sequence of BuildFailure
         Failures found before the build (e.g. unpaired files), reported with the others.
+    normalise : bool
+        Remove each recording's mouth offset (``corpus_tools.normalise``); ``False`` stores
+        the measured values as the normalised ones too (zero offsets, for comparisons). With
+        ``append`` the existing corpus's reference is kept.
 
     Returns
     -------
@@ -395,6 +392,7 @@ def build_corpus(
                               "replace it"))
             else:
                 todo.append((job, utterance))
+        mouths: dict[int, RecordingMouth] = {}
         measured = iter(_measure_in_order([job.video for job, _ in todo], workers,
                                           show_progress))
         overall = _overall_progress(len(todo), show_progress)
@@ -417,7 +415,10 @@ def build_corpus(
                 result.failures.append(BuildFailure(job.name, str(error)))
                 continue
             _absolute_paths(track)
-            writer.add_recording(track, clips, alignment_path=str(job.alignment.absolute()))
+            rec_id = writer.add_recording(track, clips,
+                                          alignment_path=str(job.alignment.absolute()))
+            mouths[rec_id] = recording_mouth(track.canonical, clips, track.lost,
+                                             track.unreliable)
             result.recordings += 1
             result.frames += track.n_frames
             result.lost_frames += int(np.count_nonzero(track.lost))
@@ -435,6 +436,10 @@ def build_corpus(
         if result.recordings == 0:
             raise UnitselError(_nothing_indexed(result.failures))
         tick = time.perf_counter()
+        if normalise:
+            reference = writer.reference or mouth_reference(list(mouths.values()))
+            writer.normalise({rid: mouth_offset(m, reference) for rid, m in mouths.items()},
+                             reference)
         partial = writer.open_partial()
         try:
             writer.write_stats(stats.corpus_statistics(partial))

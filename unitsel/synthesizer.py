@@ -67,7 +67,7 @@ from unitsel.render.background import (
 )
 from unitsel.render.composite import BLENDS, CompositeLayers, Compositor
 from unitsel.render.frames import FrameRenderer
-from unitsel.render.morph import MorphMesh, blend_shapes
+from unitsel.render.morph import MorphMesh
 from unitsel.render.timewarp import TimeWarp, time_warp
 from unitsel.select.costs import DEFAULT_ALPHA, DEFAULT_BACKOFF_WEIGHT, DEFAULT_BETA, CostWeights
 from unitsel.select.lattice import corpus_fps, select_units
@@ -314,8 +314,8 @@ class Synthesizer:
         background = self.background_track()
         if background.fps != self.fps:
             background = background.with_fps(self.fps)
-        cues = self._mouth_track(utterance, warp)
         renderer = FrameRenderer(self.corpus, warp, background, self.mesh, self.compositor)
+        cues = self._mouth_track(utterance, renderer)
         return SynthesisResult(utterance=utterance, selection=selection, cues=cues,
                                fps=self.fps, n_frames=n_frames, audio=audio,
                                background=background, warp=warp, renderer=renderer,
@@ -334,14 +334,10 @@ class Synthesizer:
             run_of_unit=np.array([u.run for u in selection.units]),
             n_frames=n_frames, fps=self.fps, morph_frames=self.morph_frames)
 
-    def _mouth_track(self, utterance: Utterance, warp: TimeWarp) -> MouthTrack:
-        landmarks = self.corpus.landmarks
-        shapes = np.empty((warp.n_frames, 68, 2))
-        for k in range(warp.n_frames):
-            used = warp.rows[k] >= 0
-            rows = warp.rows[k][used]
-            shapes[k] = (landmarks[rows[0]] if len(rows) == 1 else
-                         blend_shapes(landmarks[rows], warp.weights[k][used]))
+    def _mouth_track(self, utterance: Utterance, renderer: FrameRenderer) -> MouthTrack:
+        """The shapes the frames show (``FrameRenderer.shape``: normalised, in the
+        background's mouth offset)."""
+        shapes = np.stack([renderer.shape(k) for k in range(renderer.warp.n_frames)])
         return MouthTrack(language=utterance.language, fps=self.fps,
                           cues=cues_from_utterance(utterance),
                           mouth=shapes[:, 48:68].astype(np.float32),

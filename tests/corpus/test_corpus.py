@@ -132,6 +132,11 @@ def test_round_trip_is_exact(small):
         np.testing.assert_array_equal(corpus.patches[10:], tracks[1].patches)
         np.testing.assert_array_equal(corpus.masks[10:], tracks[1].masks)
         np.testing.assert_array_equal(corpus.landmarks[:10], tracks[0].canonical)
+        np.testing.assert_array_equal(corpus.raw_landmarks[10:], tracks[1].canonical)
+        # not normalised (written without offsets): zero offset, raw lips = lips
+        assert [r.rest_source for r in corpus.recordings] == ["none", "none"]
+        assert not corpus.mouth_offsets.any() and corpus.mouth_reference is None
+        np.testing.assert_array_equal(corpus.raw_lips, corpus.lips)
         np.testing.assert_array_equal(corpus.image_landmarks[10:], tracks[1].landmarks)
         np.testing.assert_allclose(corpus.transforms[:10], tracks[0].to_canonical)
         lips = corpus.lips
@@ -383,6 +388,89 @@ def test_mandarin_units_keep_tone_and_kind(tmp_path):
         assert corpus.coverage["zh"] == 0 and "iii" in corpus.few_clips
     with pytest.raises(UnitselError, match="'zh' corpus"):
         CorpusWriter(tmp_path / "ZH", "en", PATCH, append=True)
+
+
+def test_normalise_offsets_the_mouth_and_keeps_the_measured_values(tmp_path):
+    """CorpusWriter.normalise: landmarks 48–67 minus the recording's offset, lips and unit lip
+    summaries recomputed from them, measured values kept, offset and reference stored."""
+    from corpus_tools.stats import corpus_statistics
+    from unitsel.corpus import MouthOffset, MouthReference
+    from unitsel.face.canonical import lip_measurements
+
+    tracks = [Track("a.mp4", 10, 3), Track("b.mp4", 8, 4)]
+    for track in tracks:  # lips that agree with the landmarks, as the builder's do
+        track.canonical[2] = np.nan  # the lost frame
+        track.lips = lip_measurements(track.canonical)
+    offset = np.random.default_rng(9).normal(0, 0.02, (20, 2))
+    reference = MouthReference(np.ones((20, 2)), None, 2)
+    out = tmp_path / "N"
+    with CorpusWriter(out, "en", PATCH) as writer:
+        for track, labels in zip(tracks, [["sil", "B", "P", "M", "sil"], ["sil", "M", "B",
+                                                                           "sil"]], strict=True):
+            writer.add_recording(track, clips_for(track, labels))
+        assert writer.pending_recordings == [0, 1]
+        with pytest.raises(ValueError, match="not pending"):
+            writer.normalise({7: MouthOffset(offset, "silence", 4)})
+        writer.normalise({0: MouthOffset(offset, "silence", 4)}, reference)
+        assert writer.pending_recordings == []
+        partial = writer.open_partial()
+        writer.write_stats(corpus_statistics(partial))
+        partial.close()
+        writer.commit()
+    with Corpus.open(out) as corpus:
+        expected = tracks[0].canonical.astype(np.float64).copy()
+        expected[:, 48:68] -= offset
+        np.testing.assert_allclose(corpus.landmarks[:10], expected, atol=1e-6)
+        np.testing.assert_array_equal(corpus.landmarks[:10, :48], tracks[0].canonical[:, :48])
+        np.testing.assert_array_equal(corpus.raw_landmarks[:10], tracks[0].canonical)
+        np.testing.assert_array_equal(corpus.landmarks[10:], tracks[1].canonical)  # no offset
+        shift = corpus.raw_landmarks[:10, 48:68] - corpus.landmarks[:10, 48:68]
+        np.testing.assert_allclose(np.delete(shift, 2, 0), np.broadcast_to(offset, (9, 20, 2)),
+                                   atol=1e-6)
+        lips = corpus.lips
+        np.testing.assert_allclose(np.delete(lips[:10], 2, 0),
+                                   np.delete(lip_measurements(expected), 2, 0), atol=1e-6)
+        assert np.isnan(lips[2]).all()
+        assert not np.allclose(np.delete(lips[:10], 2, 0), np.delete(tracks[0].lips, 2, 0))
+        np.testing.assert_allclose(np.delete(corpus.raw_lips[:10], 2, 0),
+                                   np.delete(tracks[0].lips, 2, 0), atol=1e-6)
+        np.testing.assert_allclose(np.delete(lips[10:], 2, 0), np.delete(tracks[1].lips, 2, 0),
+                                   atol=1e-6)
+        for u in corpus.units[corpus.units["recording"] == 0]:  # summaries of the frames
+            rows = lips[u["row"]:u["row"] + u["n_frames"]]
+            np.testing.assert_allclose([u["h_first"], u["w_last"], u["o_first"]],
+                                       [rows[0, 1], rows[-1, 2], rows[0, 0]], atol=1e-6)
+        np.testing.assert_allclose(corpus.mouth_offset(0), offset, atol=1e-6)
+        assert not corpus.mouth_offset(1).any()
+        assert [(r.rest_source, r.rest_frames) for r in corpus.recordings] == [
+            ("silence", 4), ("none", 0)]
+        assert corpus.mouth_reference.recordings == 2
+        np.testing.assert_array_equal(corpus.mouth_reference.rest, np.ones((20, 2)))
+        assert corpus.mouth_reference.overall is None
+        clip = corpus.frames(1)
+        np.testing.assert_array_equal(clip.raw_landmarks, corpus.raw_landmarks[2:4])
+    # appending keeps the stored reference (the new recordings are normalised against it)
+    with CorpusWriter(out, "en", PATCH, append=True) as writer:
+        np.testing.assert_array_equal(writer.reference.rest, reference.rest)
+    with pytest.raises(ValueError, match="20 finite"):
+        MouthOffset(np.zeros((19, 2)), "silence", 1)
+
+
+def test_a_corpus_of_schema_version_1_asks_for_a_rebuild(small, tmp_path):
+    """A corpus built before the mouth normalisation (schema 1) is refused with what to do."""
+    path, _ = small
+    copy = tmp_path / "v1"
+    shutil.copytree(path, copy)
+    with sqlite3.connect(copy / INDEX_FILE) as db:
+        db.execute("UPDATE meta SET value = '1' WHERE key = 'schema_version'")
+        db.execute("UPDATE meta SET value = '0.1.0' WHERE key = 'unitsel_version'")
+    with pytest.raises(UnitselError) as info:
+        Corpus.open(copy)
+    message = str(info.value)
+    assert message.startswith(f"{copy} was built by an older unitsel (unitsel 0.1.0, corpus "
+                              "schema version 1;")
+    assert "mouth normalisation" in message
+    assert message.endswith("rebuild it from its recordings with `corpus-tools build`")
 
 
 def test_stats_json_has_no_nan(small):

@@ -145,7 +145,7 @@ def test_mesh_warp_is_identity_for_the_same_shape(corpus):
 
     mesh = MorphMesh.build()
     row = corpus.units[5]["row"]
-    patch, shape = corpus.patches[row], corpus.landmarks[row]
+    patch, shape = corpus.patches[row], corpus.raw_landmarks[row]
     np.testing.assert_array_equal(mesh.warp(patch, shape, shape), patch)
 
 
@@ -156,7 +156,7 @@ def test_mesh_warp_moves_landmarks_onto_the_target_shape(corpus):
     mesh = MorphMesh.build()
     lips = corpus.lips[:, 1]
     closed, open_ = int(np.nanargmin(lips)), int(np.nanargmax(lips))
-    source, target = corpus.landmarks[closed], corpus.landmarks[open_]
+    source, target = corpus.raw_landmarks[closed], corpus.raw_landmarks[open_]
     to_pixels = LOWER_FACE.canonical_to_patch
     src_px = apply_transform(to_pixels, source)
     dst_px = apply_transform(to_pixels, target)
@@ -188,7 +188,7 @@ def test_morph_layers_blend_shape_and_images(corpus):
 
     mesh = MorphMesh.build()
     rows = np.array([corpus.units[3]["row"], corpus.units[40]["row"]])
-    patches, shapes = corpus.patches[rows], corpus.landmarks[rows]
+    patches, shapes = corpus.patches[rows], corpus.raw_landmarks[rows]
     patch, shape = morph_layers(mesh, patches, shapes, np.array([1.0, 0.0]))
     np.testing.assert_allclose(shape, shapes[0], atol=1e-6)
     assert np.abs(patch.astype(int) - patches[0]).max() <= 1
@@ -285,7 +285,7 @@ def test_background_photo_is_tracked(tmp_path, recording_frames, corpus):
     # the photo's pose: the tracker's landmarks of the same frame give the corpus's transform
     row = corpus.recordings[0].first_row + 10
     np.testing.assert_allclose(apply_transform(bg.to_canonical, corpus.image_landmarks[row]),
-                               corpus.landmarks[row], atol=0.05)
+                               corpus.raw_landmarks[row], atol=0.05)
 
 
 # --- composite ---------------------------------------------------------------------------------
@@ -301,8 +301,8 @@ def test_a_frames_own_patch_goes_back_where_it_came_from(corpus, recording_frame
         row = corpus.recordings[0].first_row + k
         frame = recording_frames[k]
         layers = compositor.composite(frame, corpus.transforms[row], corpus.patches[row],
-                                      corpus.landmarks[row], corpus.patches[row],
-                                      corpus.landmarks[row])
+                                      corpus.raw_landmarks[row], corpus.patches[row],
+                                      corpus.raw_landmarks[row])
         inside = layers.alpha_full() > 0.5
         assert inside.sum() > 2000
         assert psnr(layers.image[inside], frame[inside]) > 33
@@ -318,8 +318,8 @@ def test_composite_leaves_everything_outside_the_mask_alone(corpus, recording_fr
     frame = recording_frames[k]
     for blend in ("feather", "poisson"):
         layers = Compositor(blend=blend).composite(
-            frame, corpus.transforms[row], corpus.patches[source], corpus.landmarks[source],
-            corpus.patches[row], corpus.landmarks[row])
+            frame, corpus.transforms[row], corpus.patches[source], corpus.raw_landmarks[source],
+            corpus.patches[row], corpus.raw_landmarks[row])
         alpha = layers.alpha_full()
         outside = alpha == 0
         if blend == "feather":  # exactly the background
@@ -332,11 +332,11 @@ def test_composite_leaves_everything_outside_the_mask_alone(corpus, recording_fr
         np.testing.assert_array_equal(layers.image[beyond], frame[beyond])
         assert np.abs(layers.image.astype(int) - frame)[alpha > 0.9].mean() > 2
     # the mask's cheek edge stays inside the narrower face
-    shape = composite_shape(corpus.landmarks[source], corpus.landmarks[row])
+    shape = composite_shape(corpus.raw_landmarks[source], corpus.raw_landmarks[row])
     for j in (2, 3, 4, 12, 13, 14):
-        inner = min(abs(corpus.landmarks[source][j, 0]), abs(corpus.landmarks[row][j, 0]))
+        inner = min(abs(corpus.raw_landmarks[source][j, 0]), abs(corpus.raw_landmarks[row][j, 0]))
         assert abs(shape[j, 0]) <= inner - 0.1 + 1e-6
-    assert shape[8, 1] == max(corpus.landmarks[source][8, 1], corpus.landmarks[row][8, 1])
+    assert shape[8, 1] == max(corpus.raw_landmarks[source][8, 1], corpus.raw_landmarks[row][8, 1])
 
 
 def test_colour_match_undoes_a_brightness_change(corpus):
@@ -344,7 +344,7 @@ def test_colour_match_undoes_a_brightness_change(corpus):
 
     compositor = Compositor()
     row = int(corpus.units[30]["row"])
-    patch, shape = corpus.patches[row], corpus.landmarks[row]
+    patch, shape = corpus.patches[row], corpus.raw_landmarks[row]
     darker = np.clip(patch.astype(np.float64) * 0.85 - 6, 0, 255).astype(np.uint8)
     gain, offset = compositor.colour_correction(darker, patch, compositor.mask(shape))
     restored = darker.astype(np.float64) * gain + offset
@@ -361,11 +361,11 @@ def test_composite_of_a_face_half_outside_the_frame(corpus, recording_frames):
     frame = recording_frames[0]
     # move the face so that its lower half is below the frame's bottom edge
     shifted[1, 2] -= 150 * np.hypot(shifted[0, 0], shifted[1, 0])
-    layers = Compositor().composite(frame, shifted, corpus.patches[row], corpus.landmarks[row])
+    layers = Compositor().composite(frame, shifted, corpus.patches[row], corpus.raw_landmarks[row])
     assert layers.image.shape == frame.shape
     gone = corpus.transforms[row].astype(np.float64).copy()
     gone[0, 2] += 50.0  # far outside: nothing to paste
-    layers = Compositor().composite(frame, gone, corpus.patches[row], corpus.landmarks[row])
+    layers = Compositor().composite(frame, gone, corpus.patches[row], corpus.raw_landmarks[row])
     np.testing.assert_array_equal(layers.image, frame)
 
 

@@ -1,7 +1,8 @@
 """The corpus format: schema, writer and the one reader (DESIGN.md §6).
 
 A corpus is one directory: an SQLite index (meta, recordings, frames, units and statistics
-tables) and four memory-mappable ``.npy`` arrays of per-frame patches, masks and landmarks.
+tables) and five memory-mappable ``.npy`` arrays of per-frame patches, masks and landmarks
+(normalised, measured, image).
 
 Modules
     :mod:`unitsel.corpus.schema`
@@ -30,16 +31,22 @@ from unitsel.corpus.schema import (
     INDEX_FILE,
     LANDMARKS_FILE,
     MASKS_FILE,
+    MOUTH_POINTS,
     PATCHES_FILE,
+    RAW_LANDMARKS_FILE,
     REQUIRED_STATS,
+    REST_SOURCES,
     SCHEMA_VERSION,
     UNIT_DTYPE,
     AudioSource,
     ClipFrames,
     CorpusShapeRanges,
+    MouthOffset,
+    MouthReference,
     RecordingInfo,
     RecordingLike,
     UnitClip,
+    lip_summary,
 )
 from unitsel.corpus.writer import CorpusWriter, is_corpus, recover_interrupted
 
@@ -51,8 +58,11 @@ __all__ = [
     "INDEX_FILE",
     "LANDMARKS_FILE",
     "MASKS_FILE",
+    "MOUTH_POINTS",
     "PATCHES_FILE",
+    "RAW_LANDMARKS_FILE",
     "REQUIRED_STATS",
+    "REST_SOURCES",
     "SCHEMA_VERSION",
     "UNIT_DTYPE",
     "AudioSource",
@@ -60,9 +70,12 @@ __all__ = [
     "Corpus",
     "CorpusShapeRanges",
     "CorpusWriter",
+    "MouthOffset",
+    "MouthReference",
     "RecordingInfo",
     "RecordingLike",
     "UnitClip",
     "is_corpus",
+    "lip_summary",
     "recover_interrupted",
 ]

@@ -97,6 +97,17 @@ class GrowingArray:
         self._file.write(np.ascontiguousarray(values, dtype=self.dtype).tobytes())
         self.rows += values.shape[0]
 
+    def read(self, start: int, stop: int) -> np.ndarray:
+        """Rows ``start:stop`` written so far (a copy; the file stays open for appending)."""
+        if not 0 <= start <= stop <= self.rows:
+            raise ValueError(f"{self.path.name}: rows {start}:{stop} outside 0:{self.rows}")
+        self._file.flush()
+        item = int(np.prod(self.item_shape)) * self.dtype.itemsize
+        with open(self.path, "rb") as f:
+            f.seek(_NPY_HEADER_BYTES + start * item)
+            data = f.read((stop - start) * item)
+        return np.frombuffer(data, dtype=self.dtype).reshape(stop - start, *self.item_shape).copy()
+
     def close(self) -> None:
         """Write the final header and close the file (again: nothing happens)."""
         if self._file.closed:

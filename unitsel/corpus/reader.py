@@ -28,13 +28,16 @@ from unitsel.corpus.schema import (
     LANDMARKS_FILE,
     MASKS_FILE,
     PATCHES_FILE,
+    RAW_LANDMARKS_FILE,
     REQUIRED_STATS,
+    SCHEMA_CHANGES,
     SCHEMA_VERSION,
     UNIT_COLUMNS,
     UNIT_DTYPE,
     AudioSource,
     ClipFrames,
     CorpusShapeRanges,
+    MouthReference,
     RecordingInfo,
 )
 from unitsel.errors import UnitselError
@@ -45,6 +48,24 @@ from unitsel.text.utterance import CONTEXT_OFFSETS
 def _connect_read_only(index: Path) -> sqlite3.Connection:
     uri = index.resolve().as_uri() + "?mode=ro"
     return sqlite3.connect(uri, uri=True, check_same_thread=False)
+
+
+def _version_message(path: Path, db: sqlite3.Connection, version: int) -> str:
+    """Why a corpus of another schema version cannot be read, and what to do."""
+    from unitsel import __version__
+
+    row = db.execute("SELECT value FROM meta WHERE key = 'unitsel_version'").fetchone()
+    built = f"unitsel {row[0]}" if row else "another unitsel"
+    if version > SCHEMA_VERSION:
+        return (f"{path} was built by a newer unitsel ({built}, corpus schema version {version}; "
+                f"this unitsel {__version__} reads schema version {SCHEMA_VERSION}); upgrade "
+                "unitsel, or rebuild the corpus from its recordings with `corpus-tools build`")
+    added = [SCHEMA_CHANGES[v] for v in range(version + 1, SCHEMA_VERSION + 1)
+             if v in SCHEMA_CHANGES]
+    news = f", which adds {', '.join(added)}" if added else ""
+    return (f"{path} was built by an older unitsel ({built}, corpus schema version {version}; "
+            f"this unitsel {__version__} reads schema version {SCHEMA_VERSION}{news}); rebuild "
+            "it from its recordings with `corpus-tools build`")
 
 
 class Corpus:
@@ -60,8 +81,12 @@ class Corpus:
     units : ndarray of UNIT_DTYPE
         One row per clip, indexed by unit id.
     recordings : list of RecordingInfo
-    patches, masks, landmarks, image_landmarks : ndarray (memory-mapped)
-        Per-frame arrays indexed by frame row.
+    patches, masks, landmarks, raw_landmarks, image_landmarks : ndarray (memory-mapped)
+        Per-frame arrays indexed by frame row: ``landmarks`` are canonical with the mouth
+        normalised (what the search and the shapes of the rendering use), ``raw_landmarks`` the
+        same as measured (the shape the patch pixels show; schema module docstring).
+    mouth_reference : MouthReference or None
+        What the recordings' mouth offsets were taken against.
     """
 
     def __init__(self, path: Path, db: sqlite3.Connection, require_stats: bool = True):
@@ -91,6 +116,10 @@ class Corpus:
         self.patches = self._load(PATCHES_FILE, (*self.patch_shape, 3), np.uint8)
         self.masks = self._load(MASKS_FILE, self.patch_shape, np.uint8)
         self.landmarks = self._load(LANDMARKS_FILE, (68, 2), np.float32)
+        self.raw_landmarks = self._load(RAW_LANDMARKS_FILE, (68, 2), np.float32)
+        reference = meta.get("mouth_reference")
+        self.mouth_reference = (None if reference is None else
+                                MouthReference.from_dict(json.loads(reference)))
         self.image_landmarks = self._load(IMAGE_LANDMARKS_FILE, (68, 2), np.float32)
         self._by_label: dict[str, np.ndarray] | None = None
 
@@ -141,14 +170,7 @@ class Corpus:
                 raise UnitselError(f"{index} has no schema version; it is not a unitsel corpus")
             version = int(row[0])
             if version != SCHEMA_VERSION:
-                from unitsel import __version__
-
-                age = "newer" if version > SCHEMA_VERSION else "older"
-                raise UnitselError(
-                    f"{path} has corpus schema version {version} ({age} than this unitsel "
-                    f"{__version__}, which reads schema version {SCHEMA_VERSION}); rebuild the "
-                    "corpus from its recordings with `corpus-tools build`"
-                    + (", or upgrade unitsel" if version > SCHEMA_VERSION else ""))
+                raise UnitselError(_version_message(path, db, version))
             return cls(path, db, require_stats)
         except sqlite3.DatabaseError as error:
             raise UnitselError(f"{index}: cannot read the corpus index ({error}); rebuild the "
@@ -174,15 +196,15 @@ class Corpus:
         out = []
         for row in self._db.execute(
                 "SELECT id, path, fps, width, height, n_frames, first_row, n_units, audio_path, "
-                "audio_stream, audio_offset, audio_rate, audio_channels, notes, alignment_path "
-                "FROM recordings ORDER BY id"):
+                "audio_stream, audio_offset, audio_rate, audio_channels, notes, alignment_path, "
+                "rest_source, rest_frames FROM recordings ORDER BY id"):
             (rid, path, fps, width, height, n, first, n_units, a_path, a_stream, a_off,
-             a_rate, a_ch, notes, alignment) = row
+             a_rate, a_ch, notes, alignment, rest_source, rest_frames) = row
             audio = (None if a_path is None else
                      AudioSource(a_path, int(a_stream), float(a_off), int(a_rate), int(a_ch)))
             out.append(RecordingInfo(int(rid), path, float(fps), int(width), int(height), int(n),
                                      int(first), int(n_units), audio, tuple(json.loads(notes)),
-                                     alignment))
+                                     alignment, str(rest_source), int(rest_frames)))
         return out
 
     def _read_units(self) -> np.ndarray:
@@ -233,6 +255,25 @@ class Corpus:
         return np.stack([t["lip_outer"], t["lip_inner"], t["lip_width"]], axis=1)
 
     @cached_property
+    def raw_lips(self) -> np.ndarray:
+        """(N, 3) float32: the lips as measured, before the mouth normalisation."""
+        rows = self._db.execute("SELECT raw_outer, raw_inner, raw_width FROM frames "
+                                "ORDER BY row").fetchall()
+        return np.array(rows, dtype=np.float64).reshape(-1, 3).astype(np.float32)
+
+    @cached_property
+    def mouth_offsets(self) -> np.ndarray:
+        """(R, 20, 2): each recording's mouth offset (in :attr:`recordings` order), canonical
+        units subtracted from its landmarks 48–67."""
+        rows = self._db.execute("SELECT mouth_offset FROM recordings ORDER BY id").fetchall()
+        return np.array([json.loads(r[0]) for r in rows], dtype=np.float64).reshape(-1, 20, 2)
+
+    def mouth_offset(self, recording_id: int) -> np.ndarray:
+        """(20, 2): the mouth offset of one recording."""
+        index = {r.id: k for k, r in enumerate(self.recordings)}[int(recording_id)]
+        return self.mouth_offsets[index]
+
+    @cached_property
     def transforms(self) -> np.ndarray:
         """(N, 2, 3) float32: per frame, the similarity transform image → canonical."""
         rows = self._db.execute("SELECT m00, m01, m02, m10, m11, m12 FROM frames "
@@ -273,7 +314,7 @@ class Corpus:
         rows = self.frame_rows(unit_id)
         s = slice(rows.start, rows.stop)
         return ClipFrames(rows, self.patches[s], self.masks[s], self.landmarks[s],
-                          self.lips[s], self.frame_table["time"][s])
+                          self.lips[s], self.frame_table["time"][s], self.raw_landmarks[s])
 
     def consecutive(self, a: int, b: int) -> bool:
         """Whether clip ``b`` directly follows clip ``a`` in the same recording (SD = 0)."""

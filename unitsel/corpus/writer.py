@@ -4,6 +4,14 @@
 into place only when complete (an existing corpus is replaced at the very end), so a killed build
 never damages an existing corpus. :func:`recover_interrupted` tidies what a killed build left
 behind (and restores a corpus a build was replacing).
+
+Mouth normalisation (DESIGN.md §4) needs every recording before any offset is known (the
+reference is a median over recordings), so :meth:`CorpusWriter.add_recording` stores a
+recording's measured values (``raw_landmarks.npy``, the frames' ``raw_*`` lips) and
+:meth:`CorpusWriter.normalise` then writes the normalised ones (``landmarks.npy``, the lip
+columns, the units' lip summaries) of every recording added since, given their offsets (which
+``corpus_tools.normalise`` estimates). A recording still pending when the corpus is read or
+committed is stored with a zero offset (``rest_source = "none"``).
 """
 
 from __future__ import annotations
@@ -29,14 +37,20 @@ from unitsel.corpus.schema import (
     INDEX_FILE,
     LANDMARKS_FILE,
     MASKS_FILE,
+    MOUTH_POINTS,
     PATCHES_FILE,
+    RAW_LANDMARKS_FILE,
     SCHEMA_VERSION,
     SQL_SCHEMA,
     UNIT_COLUMNS,
+    MouthOffset,
+    MouthReference,
     RecordingLike,
     UnitClip,
+    lip_summary,
 )
 from unitsel.errors import UnitselError
+from unitsel.face.canonical import lip_measurements
 from unitsel.text.inventory import get_language
 
 _BUILD_MARK = "BUILDING"  # present only in a temporary directory while a build writes it
@@ -156,6 +170,9 @@ class CorpusWriter:
         self._patches = GrowingArray(self.tmp / PATCHES_FILE, np.uint8, (h, w, 3), existing)
         self._masks = GrowingArray(self.tmp / MASKS_FILE, np.uint8, (h, w), existing)
         self._landmarks = GrowingArray(self.tmp / LANDMARKS_FILE, np.float32, (68, 2), existing)
+        self._raw_landmarks = GrowingArray(self.tmp / RAW_LANDMARKS_FILE, np.float32, (68, 2),
+                                           existing)
+        self._pending: list[tuple[int, int, int]] = []  # (recording, first row, frames)
         self._image_landmarks = GrowingArray(self.tmp / IMAGE_LANDMARKS_FILE, np.float32,
                                               (68, 2), existing)
 
@@ -181,6 +198,7 @@ class CorpusWriter:
         self.next_recording = 0
         self.next_unit = 0
         self.paths: set[str] = set()
+        self.reference: MouthReference | None = None
 
     def _start_from_existing(self) -> None:
         existing = Corpus.open(self.output)  # checks the schema version and the files
@@ -197,6 +215,7 @@ class CorpusWriter:
             self.next_recording = max((r.id for r in existing.recordings), default=-1) + 1
             self.next_unit = int(existing.units["id"].max()) + 1 if len(existing.units) else 0
             self.n_rows = existing.n_frames
+            self.reference = existing.mouth_reference
         finally:
             existing.close()
         for name in (INDEX_FILE, *ARRAY_FILES):
@@ -214,7 +233,11 @@ class CorpusWriter:
 
     def add_recording(self, track: RecordingLike, units: Sequence[UnitClip],
                       alignment_path: str | None = None) -> int:
-        """Write one measured recording and its unit clips; return its recording id."""
+        """Write one measured recording and its unit clips; return its recording id.
+
+        Its normalised values are written by :meth:`normalise` (module docstring); until then
+        they are the measured ones.
+        """
         n = int(track.times.shape[0])
         h, w = self.patch_shape
         if track.patches.shape != (n, h, w, 3) or track.masks.shape != (n, h, w):
@@ -228,7 +251,7 @@ class CorpusWriter:
         first_row = self.n_rows
         audio = track.audio
         self.db.execute(
-            "INSERT INTO recordings VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+            "INSERT INTO recordings VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
             (rec_id, str(track.path), float(track.fps), int(track.width), int(track.height), n,
              first_row, len(units),
              None if audio is None else str(audio.path),
@@ -237,17 +260,18 @@ class CorpusWriter:
              None if audio is None else int(audio.sample_rate),
              None if audio is None else int(audio.channels),
              json.dumps(list(track.notes), ensure_ascii=False),
-             None if alignment_path is None else str(alignment_path)))
+             None if alignment_path is None else str(alignment_path),
+             json.dumps(MouthOffset.zero().offset.tolist()), "none", 0))
         values = np.column_stack([
             np.arange(first_row, first_row + n), np.full(n, rec_id), np.arange(n),
             np.asarray(track.times, dtype=np.float64),
             np.asarray(track.lost, dtype=bool), np.asarray(track.unreliable, dtype=bool),
-            np.asarray(track.lips, dtype=np.float64),
+            np.asarray(track.lips, dtype=np.float64), np.asarray(track.lips, dtype=np.float64),
             np.asarray(track.to_canonical, dtype=np.float64).reshape(n, 6)]).astype(object)
         values[:, :3] = values[:, :3].astype(np.int64)  # integers stay integers
         values[:, 4:6] = values[:, 4:6].astype(np.int64)
         values[:, 6:][~np.isfinite(values[:, 6:].astype(np.float64))] = None  # NaN -> NULL
-        self.db.executemany("INSERT INTO frames VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+        self.db.executemany("INSERT INTO frames VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
                             values.tolist())
         rows = []
         for i, u in enumerate(units):
@@ -269,7 +293,8 @@ class CorpusWriter:
         self.db.executemany(f"INSERT INTO units VALUES ({placeholders})", rows)
         self._patches.append(track.patches)
         self._masks.append(track.masks)
-        self._landmarks.append(np.asarray(track.canonical, dtype=np.float32))
+        self._raw_landmarks.append(np.asarray(track.canonical, dtype=np.float32))
+        self._pending.append((rec_id, first_row, n))
         self._image_landmarks.append(np.asarray(track.landmarks, dtype=np.float32))
         self.db.commit()
         self.n_rows += n
@@ -278,9 +303,68 @@ class CorpusWriter:
         self.paths.add(str(track.path))
         return rec_id
 
+    @property
+    def pending_recordings(self) -> list[int]:
+        """Ids of the recordings added since the last :meth:`normalise`."""
+        return [rec_id for rec_id, _, _ in self._pending]
+
+    def normalise(self, offsets: Mapping[int, MouthOffset],
+                  reference: MouthReference | None = None) -> None:
+        """Write the normalised values of every pending recording (module docstring).
+
+        Parameters
+        ----------
+        offsets : mapping of recording id to MouthOffset
+            A pending recording missing here gets a zero offset.
+        reference : MouthReference, optional
+            What the offsets were taken against (stored in the meta table, for ``--append``).
+        """
+        unknown = set(offsets) - set(self.pending_recordings)
+        if unknown:
+            raise ValueError(f"mouth offsets for recordings {sorted(unknown)}, which are not "
+                             "pending")
+        for rec_id, first_row, n in self._pending:
+            offset = offsets.get(rec_id) or MouthOffset.zero()
+            raw = self._raw_landmarks.read(first_row, first_row + n)
+            landmarks = raw.copy()
+            landmarks[:, MOUTH_POINTS] -= offset.offset.astype(np.float32)
+            self._landmarks.append(landmarks)
+            self.db.execute("UPDATE recordings SET mouth_offset = ?, rest_source = ?, "
+                            "rest_frames = ? WHERE id = ?",
+                            (json.dumps(np.round(offset.offset, 7).tolist()), offset.source,
+                             int(offset.n_frames), rec_id))
+            if np.any(offset.offset):
+                self._write_lips(rec_id, first_row, lip_measurements(landmarks))
+        self._pending.clear()
+        if reference is not None:
+            self.reference = reference
+            self.db.execute("INSERT OR REPLACE INTO meta VALUES ('mouth_reference', ?)",
+                            (json.dumps(reference.to_dict()),))
+        self.db.commit()
+
+    def _write_lips(self, rec_id: int, first_row: int, lips: np.ndarray) -> None:
+        """Normalised lips of one recording's frames and its units' lip summaries."""
+        n = len(lips)
+        values = [(*(_nan_to_none(v) for v in lips[k]), first_row + k) for k in range(n)]
+        self.db.executemany("UPDATE frames SET lip_outer = ?, lip_inner = ?, lip_width = ? "
+                            "WHERE row = ?", values)
+        fields = ("h_first", "h_last", "h_mean", "w_first", "w_last", "w_mean", "o_first",
+                  "o_last", "o_mean")
+        rows = []
+        for unit_id, first, count in self.db.execute(
+                "SELECT id, first_frame, n_frames FROM units WHERE recording = ?", (rec_id,)):
+            summary = lip_summary(lips[first:first + count])
+            rows.append((*(_nan_to_none(summary[f]) for f in fields), unit_id))
+        assignments = ", ".join(f"{f} = ?" for f in fields)
+        self.db.executemany(f"UPDATE units SET {assignments} WHERE id = ?", rows)
+
     def flush_arrays(self) -> None:
-        """Finish the arrays (write their final headers) so the corpus can be read."""
-        for array in (self._patches, self._masks, self._landmarks, self._image_landmarks):
+        """Finish the arrays (write their final headers) so the corpus can be read; pending
+        recordings are stored without normalisation."""
+        if self._pending:
+            self.normalise({})
+        for array in (self._patches, self._masks, self._landmarks, self._raw_landmarks,
+                      self._image_landmarks):
             array.close()
 
     def open_partial(self) -> Corpus:
@@ -327,7 +411,7 @@ class CorpusWriter:
         if db is not None:
             with contextlib.suppress(sqlite3.Error):
                 db.close()
-        for name in ("_patches", "_masks", "_landmarks", "_image_landmarks"):
+        for name in ("_patches", "_masks", "_landmarks", "_raw_landmarks", "_image_landmarks"):
             array = getattr(self, name, None)
             if array is not None:
                 with contextlib.suppress(OSError, ValueError):

@@ -11,7 +11,8 @@ Default: a stretch of a corpus recording
     (canonical units; the eyes are left out, so blinks cost nothing and stay in). The stretch
     is the window of :data:`BACKGROUND_SECONDS` (or the whole recording when shorter) with the
     lowest mean score among windows without lost or unreliable frames; the corpus's own patches,
-    landmarks and poses of those frames are used as they are.
+    measured landmarks and poses of those frames are used as they are (openness and speed are
+    of the measured mouth too).
 
 ``background=FILE``
     A still photo (``.png``, ``.jpg``, ...: one frame held for the whole video) or a video of the
@@ -121,9 +122,14 @@ class BackgroundTrack:
     to_canonical : ndarray, shape (length, 2, 3)
         Image → canonical similarity of every stretch frame.
     landmarks : ndarray, shape (length, 68, 2)
-        Canonical landmarks of every stretch frame.
+        Canonical landmarks of every stretch frame (as measured: what its pixels show).
     notes : list of str
         Things the user should hear about (frames without a face).
+    mouth_offset : ndarray, shape (20, 2), optional
+        The mouth offset (``unitsel.corpus.schema``) of the corpus recording the stretch comes
+        from; the synthesised mouth is shown with it added to the normalised shapes, so it
+        sits where this face's own mouth sits (:class:`unitsel.render.frames.FrameRenderer`).
+        None (zero) for a user's photo or video, whose offset is not known.
 
     The private callables fetch stretch frame ``j``'s image and patch (decoded on demand) and
     close the decoder.
@@ -141,6 +147,7 @@ class BackgroundTrack:
     _patch: Callable[[int, np.ndarray], np.ndarray] = field(repr=False)
     notes: list[str] = field(default_factory=list)
     _close: Callable[[], None] = field(default=lambda: None, repr=False)
+    mouth_offset: np.ndarray | None = None
 
     def source_index(self, k: int) -> int:
         """The stretch frame output frame ``k`` shows (:func:`ping_pong`)."""
@@ -160,7 +167,8 @@ class BackgroundTrack:
         """The same track for another output frame rate."""
         return BackgroundTrack(self.description, float(fps), self.source_fps, self.length,
                                self.width, self.height, self.to_canonical, self.landmarks,
-                               self._image, self._patch, list(self.notes), self._close)
+                               self._image, self._patch, list(self.notes), self._close,
+                               self.mouth_offset)
 
 
 # --- the default: a corpus stretch -----------------------------------------------------------
@@ -188,9 +196,9 @@ def frame_scores(corpus, recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     """
     rows = slice(recording.first_row, recording.first_row + recording.n_frames)
     table = corpus.frame_table[rows]
-    lips = corpus.lips[rows].astype(np.float64)
+    lips = corpus.raw_lips[rows].astype(np.float64)
     transforms = corpus.transforms[rows].astype(np.float64)
-    mouth = corpus.landmarks[rows, 48:68].astype(np.float64)
+    mouth = corpus.raw_landmarks[rows, 48:68].astype(np.float64)
     openness = np.maximum(lips[:, 0], 0) + np.maximum(lips[:, 1], 0)
     pose_speed = np.zeros(len(openness))
     mouth_speed = np.zeros(len(openness))
@@ -274,8 +282,9 @@ def corpus_background(corpus, fps: float, stretch: BackgroundStretch | None = No
     return BackgroundTrack(description, float(fps), recording.fps, stretch.n_frames,
                            recording.width, recording.height,
                            corpus.transforms[rows].astype(np.float64),
-                           np.asarray(corpus.landmarks[rows], dtype=np.float64), image, patch,
-                           _close=video.close)
+                           np.asarray(corpus.raw_landmarks[rows], dtype=np.float64), image,
+                           patch, _close=video.close,
+                           mouth_offset=corpus.mouth_offset(recording.id))
 
 
 # --- a user's photo or video -----------------------------------------------------------------

@@ -8,6 +8,15 @@ Pose
     with the frame size. The patch is resampled bicubically (it has been resampled once already,
     when the corpus cut it; bilinear twice visibly softens the lips), the mask bilinearly.
 
+Shape maps
+    A patch whose pixels show another shape than the one the frame should show (a corpus's
+    measured mouth beside its normalised one, ``unitsel.corpus.schema``) comes with the mesh
+    warp's maps between the two (``unitsel.render.morph.MorphMesh.warp_maps``); they are
+    carried through the patch → image transform (bilinearly: the maps are piecewise affine)
+    and the patch is sampled once, bicubically, through both, so the mouth moves to its
+    normalised shape without a second resampling. The mask is drawn for the shape shown; the
+    colour statistics are taken on the patch as it is (the shapes differ by a pixel or less).
+
 Mask
     The feathered lower-face mask of :func:`unitsel.face.canonical.lower_face_mask`, bounded by a
     jaw line made from both faces (:func:`composite_shape`): along the chin (landmarks 6–10) the
@@ -191,7 +200,8 @@ class Compositor:
 
     def composite(self, image: np.ndarray, to_canonical: np.ndarray, patch: np.ndarray,
                   patch_landmarks: np.ndarray, background_patch: np.ndarray | None = None,
-                  background_landmarks: np.ndarray | None = None) -> CompositeLayers:
+                  background_landmarks: np.ndarray | None = None,
+                  shape_maps: tuple[np.ndarray, np.ndarray] | None = None) -> CompositeLayers:
         """Paste ``patch`` (canonical, showing the face ``patch_landmarks``) into the frame
         ``image`` whose pose is ``to_canonical``.
 
@@ -208,6 +218,10 @@ class Compositor:
             The background frame cut into patch coordinates (for colour matching).
         background_landmarks : ndarray, shape (68, 2), optional
             The background frame's canonical landmarks (the mask follows both jaw lines).
+        shape_maps : (map_x, map_y), optional
+            When ``patch``'s pixels show another shape than ``patch_landmarks``: for every
+            patch pixel of the shape shown, where to sample ``patch`` ((h, w) float32 each;
+            module docstring).
 
         Returns
         -------
@@ -228,7 +242,16 @@ class Compositor:
             source = cv2.LUT(np.ascontiguousarray(patch), lut.reshape(256, 1, 3))
         size = (x1 - x0, y1 - y0)
         flags = cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP
-        fg = cv2.warpAffine(source, local, size, flags=flags, borderMode=cv2.BORDER_REPLICATE)
+        if shape_maps is None:
+            fg = cv2.warpAffine(source, local, size, flags=flags,
+                                borderMode=cv2.BORDER_REPLICATE)
+        else:  # the shape maps seen through the pose: one bicubic sampling of the patch
+            maps = cv2.merge([np.asarray(m, dtype=np.float32) for m in shape_maps])
+            placed_maps = cv2.warpAffine(maps, local, size,
+                                         flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                         borderMode=cv2.BORDER_REPLICATE)
+            fg = cv2.remap(source, placed_maps, None, cv2.INTER_CUBIC,
+                           borderMode=cv2.BORDER_REPLICATE)
         alpha8 = cv2.warpAffine(mask, local, size, flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                 borderMode=cv2.BORDER_CONSTANT,
                                 borderValue=0)

@@ -6,6 +6,16 @@ in-between shape and cross-dissolved (:func:`unitsel.render.morph.morph_layers`)
 composited onto the background frame (:mod:`unitsel.render.background`,
 :mod:`unitsel.render.composite`). Nothing but the per-frame plan (a few numbers a frame) is held
 in memory.
+
+Shapes shown (mouth normalisation, DESIGN.md §4)
+    A frame shows its rows' *normalised* landmarks (blended at a join) plus the background
+    recording's own mouth offset (:attr:`BackgroundTrack.mouth_offset`), so the mouth sits where
+    the background face's mouth sat and clips of every recording agree with it. The patch
+    pixels show the *measured* shape (``Corpus.raw_landmarks``): at a join the morph warps each
+    layer from its measured shape to the in-between shape shown; a single frame whose shapes
+    differ by more than :data:`SHAPE_TOLERANCE` passes the mesh warp's maps to the compositor,
+    which folds them into the patch → image resampling it does anyway. A clip of the
+    background's own recording is not warped at all.
 """
 
 from __future__ import annotations
@@ -14,8 +24,12 @@ import numpy as np
 
 from unitsel.render.background import BackgroundTrack
 from unitsel.render.composite import CompositeLayers, Compositor
-from unitsel.render.morph import MorphMesh, morph_layers
+from unitsel.render.morph import MorphMesh, blend_shapes, morph_layers
 from unitsel.render.timewarp import TimeWarp
+
+SHAPE_TOLERANCE = 1e-4
+"""Canonical units (0.004 patch pixels at 40 px per unit) below which a frame's measured and
+shown shapes count as the same (no shape warp)."""
 
 
 class FrameRenderer:
@@ -42,28 +56,49 @@ class FrameRenderer:
         self.background = background
         self.mesh = mesh
         self.compositor = compositor
+        offset = getattr(background, "mouth_offset", None)
+        self._display = np.zeros((68, 2))
+        if offset is not None:
+            self._display[48:68] = np.asarray(offset, dtype=np.float64)
 
-    def patch(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """The canonical patch output frame ``k`` shows (morphed at joins) and its landmarks."""
-        rows = self.warp.rows[k]
-        used = rows >= 0
-        rows = rows[used]
+    def _rows(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        used = self.warp.rows[k] >= 0
+        return self.warp.rows[k][used], self.warp.weights[k][used]
+
+    def shape(self, k: int) -> np.ndarray:
+        """(68, 2): the canonical shape output frame ``k`` shows (module docstring)."""
+        rows, weights = self._rows(k)
+        shapes = np.asarray(self.corpus.landmarks[rows], dtype=np.float64)
+        shape = shapes[0] if len(rows) == 1 else blend_shapes(shapes, weights)
+        return shape + self._display
+
+    def patch(self, k: int) -> tuple[np.ndarray, np.ndarray,
+                                     tuple[np.ndarray, np.ndarray] | None]:
+        """The canonical patch output frame ``k`` uses (morphed at joins), the shape it shows,
+        and the shape maps the compositor still has to apply (None when there are none)."""
+        rows, weights = self._rows(k)
         corpus = self.corpus
+        shown = np.asarray(corpus.landmarks[rows], dtype=np.float64) + self._display
+        measured = np.asarray(corpus.raw_landmarks[rows], dtype=np.float64)
         if len(rows) == 1:
-            return corpus.patches[rows[0]], corpus.landmarks[rows[0]]
-        return morph_layers(self.mesh, corpus.patches[rows], corpus.landmarks[rows],
-                            self.warp.weights[k][used])
+            if np.abs(shown[0] - measured[0]).max() <= SHAPE_TOLERANCE:
+                return corpus.patches[rows[0]], shown[0], None
+            return (corpus.patches[rows[0]], shown[0],
+                    self.mesh.warp_maps(measured[0], shown[0]))
+        patch, shape = morph_layers(self.mesh, corpus.patches[rows], shown, weights,
+                                    sources=measured)
+        return patch, shape, None
 
     def layers(self, k: int) -> CompositeLayers:
         """Output frame ``k`` with its blend weights."""
-        patch, shape = self.patch(k)
+        patch, shape, maps = self.patch(k)
         bg = self.background.frame(k)
         return self.compositor.composite(bg.image, bg.to_canonical, patch, shape, bg.patch,
-                                         bg.landmarks)
+                                         bg.landmarks, shape_maps=maps)
 
     def frame(self, k: int) -> np.ndarray:
         """Output frame ``k`` (RGB, uint8)."""
         return self.layers(k).image
 
 
-__all__ = ["FrameRenderer"]
+__all__ = ["SHAPE_TOLERANCE", "FrameRenderer"]

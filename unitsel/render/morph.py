@@ -22,6 +22,8 @@ The morph
     A frame that blends runs with weights ``w_R`` (:mod:`unitsel.render.timewarp`) gets the shape
     ``sum_R w_R S_R``; every run's patch is warped to it and they are cross-dissolved with the
     same weights (:func:`morph_layers`); the compositor draws the mask of the in-between shape.
+    With a mouth-normalised corpus the shapes blended are the normalised ones and each layer is
+    warped from the shape its pixels show (its measured landmarks), in the same single warp.
 """
 
 from __future__ import annotations
@@ -142,6 +144,7 @@ def morph_layers(
     patches: np.ndarray,
     shapes: np.ndarray,
     weights: np.ndarray,
+    sources: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Warp every layer to the weighted in-between shape and cross-dissolve (module docstring).
 
@@ -150,9 +153,14 @@ def morph_layers(
     mesh : MorphMesh
     patches : ndarray, shape (K, H, W, 3) (or (K, H, W)), uint8
     shapes : ndarray, shape (K, 68, 2)
-        Canonical landmarks of each layer.
+        Canonical landmarks of each layer: the shapes that are blended.
     weights : ndarray, shape (K,)
         Cross-dissolve weights (normalised here).
+    sources : ndarray, shape (K, 68, 2), optional
+        The shapes the layers' pixels show, when they differ from ``shapes`` (a corpus's
+        measured landmarks beside its mouth-normalised ones, ``unitsel.corpus.schema``): each
+        layer is warped from its source to the in-between shape, so the normalisation costs
+        no extra resampling. Default ``shapes``.
 
     Returns
     -------
@@ -163,7 +171,8 @@ def morph_layers(
     weights = np.asarray(weights, dtype=np.float64)
     weights = weights / weights.sum()
     target = blend_shapes(shapes, weights)
-    warped = [mesh.warp(patches[k], shapes[k], target) for k in range(len(weights))]
+    sources = shapes if sources is None else sources
+    warped = [mesh.warp(patches[k], sources[k], target) for k in range(len(weights))]
     if len(warped) == 2:  # the usual join: one OpenCV call
         patch = cv2.addWeighted(warped[0], weights[0], warped[1], weights[1], 0.0)
     else:
