@@ -45,6 +45,10 @@ fewer, all its good frames are used (module docstring)."""
 
 REST_LABEL = "sil"
 
+VERTICAL_SHAPE = True
+"""Whether the offset includes the rest mouth's vertical shape (its lip openings) or only moves
+the mouth vertically as a whole (module docstring)."""
+
 
 @dataclass(frozen=True, eq=False)
 class RecordingMouth:
@@ -110,14 +114,24 @@ def mouth_reference(mouths: Sequence[RecordingMouth]) -> MouthReference:
                           recordings=len(mouths))
 
 
-def mouth_offset(mouth: RecordingMouth, reference: MouthReference) -> MouthOffset:
-    """One recording's offset against ``reference`` (zero when nothing can be estimated)."""
+def mouth_offset(mouth: RecordingMouth, reference: MouthReference,
+                 vertical_shape: bool = VERTICAL_SHAPE) -> MouthOffset:
+    """One recording's offset against ``reference`` (zero when nothing can be estimated).
+
+    With ``vertical_shape`` false the offset's y components are replaced by their mean (the
+    mouth is moved up or down as a whole, its openings are left as measured; module
+    docstring).
+    """
     if mouth.rest is not None and reference.rest is not None:
-        return MouthOffset(mouth.rest - reference.rest, "silence", mouth.rest_frames)
-    if mouth.overall is not None and reference.overall is not None:
-        return MouthOffset(mouth.overall - reference.overall, "all frames",
-                           mouth.overall_frames)
-    return MouthOffset.zero()
+        offset, source, n = mouth.rest - reference.rest, "silence", mouth.rest_frames
+    elif mouth.overall is not None and reference.overall is not None:
+        offset, source, n = mouth.overall - reference.overall, "all frames", mouth.overall_frames
+    else:
+        return MouthOffset.zero()
+    if not vertical_shape:
+        offset = offset.copy()
+        offset[:, 1] = offset[:, 1].mean()
+    return MouthOffset(offset, source, n)
 
 
 def rest_spread(mouths: Sequence[np.ndarray]) -> dict[str, float]:

@@ -339,6 +339,53 @@ def test_composite_leaves_everything_outside_the_mask_alone(corpus, recording_fr
     assert shape[8, 1] == max(corpus.raw_landmarks[source][8, 1], corpus.raw_landmarks[row][8, 1])
 
 
+def test_shape_maps_move_the_mouth_within_the_one_resampling(corpus, recording_frames):
+    """A patch composited with the mesh maps from its measured shape to another shape (the
+    mouth normalisation's way, unitsel.render.frames) shows a dot at the other shape's mouth
+    corner in the frame, and the same picture as warping the patch first (two resamplings)."""
+    from unitsel.face.canonical import invert_transform
+    from unitsel.render.composite import Compositor
+    from unitsel.render.morph import MorphMesh
+
+    mesh, compositor = MorphMesh.build(), Compositor(colour_match=False)
+    row = corpus.recordings[0].first_row + 30
+    measured = corpus.raw_landmarks[row].astype(np.float64)
+    shown = measured.copy()
+    shown[48:68] += [0.08, -0.05]  # two to three frame pixels on GRID
+    shown[48:68, 0] *= 1.06  # and a wider mouth
+    transform = corpus.transforms[row].astype(np.float64)
+    frame = np.zeros_like(recording_frames[30])
+    to_pixels = LOWER_FACE.canonical_to_patch
+    dot = np.zeros((*LOWER_FACE.shape, 3), np.uint8)
+    corner = apply_transform(to_pixels, measured[54])
+    cv2.circle(dot, tuple(round(float(v) * 4) for v in corner), 6, (255, 255, 255), -1,
+               lineType=cv2.LINE_AA, shift=2)
+
+    def centre(image: np.ndarray) -> np.ndarray:
+        weight = image[..., 0].astype(np.float64)
+        ys, xs = np.mgrid[0:image.shape[0], 0:image.shape[1]]
+        return np.array([(weight * xs).sum(), (weight * ys).sum()]) / weight.sum()
+
+    def where(points: np.ndarray) -> np.ndarray:  # canonical -> frame pixels
+        return apply_transform(invert_transform(transform), points)
+
+    maps = mesh.warp_maps(measured, shown)
+    moved = compositor.composite(frame, transform, dot, shown, shape_maps=maps).image
+    still = compositor.composite(frame, transform, dot, shown).image
+    assert np.linalg.norm(centre(moved) - where(shown[54])) < 0.35
+    assert np.linalg.norm(centre(still) - where(shown[54])) > 2.0
+    # the same picture as a patch warped first (two resamplings), on a real patch
+    patch = corpus.patches[row]
+    once = compositor.composite(recording_frames[30], transform, patch, shown, shape_maps=maps)
+    twice = compositor.composite(recording_frames[30], transform,
+                                 mesh.warp(patch, measured, shown), shown)
+    plain = compositor.composite(recording_frames[30], transform, patch, shown)
+    inside = once.alpha_full() > 0.5
+    same, moved_away = (psnr(once.image[inside], other.image[inside]) for other in (twice, plain))
+    print(f"PSNR once vs twice {same:.1f} dB, vs unwarped {moved_away:.1f} dB")
+    assert same > 36 and moved_away < same - 6
+
+
 def test_colour_match_undoes_a_brightness_change(corpus):
     from unitsel.render.composite import Compositor
 
