@@ -24,6 +24,20 @@ Reference and offset
     subtracted from rows 48–67, the lips recomputed from them (``unitsel.corpus.writer``), and
     keeps the measured values too.
 
+What is removed (:data:`VERTICAL_SHAPE`)
+    The offset's x components are kept point by point (the mouth's horizontal position, its
+    width and the corners' placement) and its y components are replaced by their mean (the
+    mouth moves up or down as a whole; its lip openings stay as measured). Measured on the 286
+    shared GRID recordings: a recording's rest width predicts its speech width (the 95th
+    percentile follows it with slope 0.89, r 0.68), so removing it narrows the spread of the
+    speech frames too (0.022 → 0.015), and the mouth centre's spread shrinks likewise (x 0.011
+    → 0.005, y 0.022 → 0.014); its rest inner-lip gap barely predicts its closures (slope 0.34,
+    r 0.31: lips parted or pressed in a silence is behaviour, not camera), so removing it
+    spreads the speech frames' heights further (0.016 → 0.018). In 5-fold cross-validation of
+    the planned lip tracks (``benchmarks/tune_guide.py``'s measure, 145 held-out sentences, at
+    the default β = 2) removing the full offset changed r(height) by −0.007 ± 0.003 and
+    r(width) by +0.012 ± 0.008, this offset by +0.000 ± 0.003 and +0.016 ± 0.008.
+
 ``--append``
     The existing corpus's stored reference is kept (so its recordings and their statistics
     stay as they were) and the new recordings are normalised against it; an existing corpus
@@ -45,9 +59,9 @@ fewer, all its good frames are used (module docstring)."""
 
 REST_LABEL = "sil"
 
-VERTICAL_SHAPE = True
+VERTICAL_SHAPE = False
 """Whether the offset includes the rest mouth's vertical shape (its lip openings) or only moves
-the mouth vertically as a whole (module docstring)."""
+the mouth vertically as a whole (module docstring: the latter, measured)."""
 
 
 @dataclass(frozen=True, eq=False)
