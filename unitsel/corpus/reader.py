@@ -250,7 +250,8 @@ class Corpus:
 
     @cached_property
     def lips(self) -> np.ndarray:
-        """(N, 3) float32: outer height, inner height, width of every frame (NaN when lost)."""
+        """(N, 3) float32: outer height, inner height, width of every frame (NaN when lost),
+        of the mouth-normalised landmarks (:attr:`raw_lips` as measured)."""
         t = self.frame_table
         return np.stack([t["lip_outer"], t["lip_inner"], t["lip_width"]], axis=1)
 
