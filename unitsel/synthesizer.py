@@ -335,8 +335,7 @@ class Synthesizer:
             n_frames=n_frames, fps=self.fps, morph_frames=self.morph_frames)
 
     def _mouth_track(self, utterance: Utterance, renderer: FrameRenderer) -> MouthTrack:
-        """The shapes the frames show (``FrameRenderer.shape``: normalised, in the
-        background's mouth offset)."""
+        """The shapes the frames show (``FrameRenderer.shape``)."""
         shapes = np.stack([renderer.shape(k) for k in range(renderer.warp.n_frames)])
         return MouthTrack(language=utterance.language, fps=self.fps,
                           cues=cues_from_utterance(utterance),

@@ -178,16 +178,12 @@ def test_mouth_track_matches_the_frames(rendered, corpus):
     assert track.n_frames == result.n_frames == 75 and track.fps == 25.0
     assert track.mouth.shape == (75, 20, 2) and track.language == "en"
     assert [c.label for c in track.cues] == result.utterance.labels
-    # frames outside joins show one corpus frame: the track is its normalised mouth, placed
-    # in the background recording's own mouth offset (unitsel.render.frames)
-    from unitsel.face.canonical import lip_measurements
-
+    # frames outside joins show one corpus frame: the track is its mouth as measured (the
+    # shape its pixels show; unitsel.render.frames.NORMALISED_SHAPES)
     single = ~result.warp.morphed
     rows = result.warp.rows[single, 0]
-    shown = corpus.landmarks[rows].astype(np.float64)
-    shown[:, 48:68] += result.background.mouth_offset
-    np.testing.assert_allclose(track.mouth[single], shown[:, 48:68], atol=1e-5)
-    np.testing.assert_allclose(track.lips[single], lip_measurements(shown), atol=1e-5)
+    np.testing.assert_allclose(track.mouth[single], corpus.raw_landmarks[rows, 48:68], atol=1e-5)
+    np.testing.assert_allclose(track.lips[single], corpus.raw_lips[rows], atol=1e-5)
 
 
 def test_render_of_a_given_selection_is_what_synthesize_makes(synthesizer):

@@ -8,14 +8,16 @@ composited onto the background frame (:mod:`unitsel.render.background`,
 in memory.
 
 Shapes shown (mouth normalisation, DESIGN.md §4)
-    A frame shows its rows' *normalised* landmarks (blended at a join) plus the background
+    By default (:data:`NORMALISED_SHAPES` false) a frame shows its rows' *measured* landmarks
+    (``Corpus.raw_landmarks``, blended at a join), the shape its patch pixels have: the
+    selection ran on the normalised values, the picture is the recordings' own. With
+    ``normalised_shapes=True`` it shows the *normalised* landmarks plus the background
     recording's own mouth offset (:attr:`BackgroundTrack.mouth_offset`), so the mouth sits where
-    the background face's mouth sat and clips of every recording agree with it. The patch
-    pixels show the *measured* shape (``Corpus.raw_landmarks``): at a join the morph warps each
-    layer from its measured shape to the in-between shape shown; a single frame whose shapes
-    differ by more than :data:`SHAPE_TOLERANCE` passes the mesh warp's maps to the compositor,
-    which folds them into the patch → image resampling it does anyway. A clip of the
-    background's own recording is not warped at all.
+    the background face's mouth sat and clips of every recording agree with it: at a join the
+    morph warps each layer from its measured shape to the in-between shape shown; a single
+    frame whose shapes differ by more than :data:`SHAPE_TOLERANCE` passes the mesh warp's maps
+    to the compositor, which folds them into the patch → image resampling it does anyway (a
+    clip of the background's own recording is not warped at all).
 """
 
 from __future__ import annotations
@@ -30,6 +32,15 @@ from unitsel.render.timewarp import TimeWarp
 SHAPE_TOLERANCE = 1e-4
 """Canonical units (0.004 patch pixels at 40 px per unit) below which a frame's measured and
 shown shapes count as the same (no shape warp)."""
+
+
+NORMALISED_SHAPES = False
+"""Show the normalised shapes (module docstring). Off, measured: on 13 held-out GRID sentences
+re-measured by an independent dlib meter, rendering the same selections with the normalised
+shapes lowered r(height) by 0.014 ± 0.007 and r(width) by 0.030 ± 0.019, and one test sentence's
+join became faster than the recordings' own 95th percentile (1.1 of it against 0.91): moving
+the mouth by its offset but not the jaw and nose around it seems to mislead the re-detection.
+To be understood before it is turned on."""
 
 
 class FrameRenderer:
@@ -47,18 +58,22 @@ class FrameRenderer:
         The join morph's mesh.
     compositor : Compositor
         Blends a patch into a background frame.
+    normalised_shapes : bool
+        Show the mouth-normalised shapes (module docstring).
     """
 
     def __init__(self, corpus, warp: TimeWarp, background: BackgroundTrack, mesh: MorphMesh,
-                 compositor: Compositor):
+                 compositor: Compositor, normalised_shapes: bool = NORMALISED_SHAPES):
         self.corpus = corpus
         self.warp = warp
         self.background = background
         self.mesh = mesh
         self.compositor = compositor
+        self.normalised_shapes = normalised_shapes
+        self._shapes = corpus.landmarks if normalised_shapes else corpus.raw_landmarks
         offset = getattr(background, "mouth_offset", None)
         self._display = np.zeros((68, 2))
-        if offset is not None:
+        if offset is not None and normalised_shapes:
             self._display[48:68] = np.asarray(offset, dtype=np.float64)
 
     def _rows(self, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -68,7 +83,7 @@ class FrameRenderer:
     def shape(self, k: int) -> np.ndarray:
         """(68, 2): the canonical shape output frame ``k`` shows (module docstring)."""
         rows, weights = self._rows(k)
-        shapes = np.asarray(self.corpus.landmarks[rows], dtype=np.float64)
+        shapes = np.asarray(self._shapes[rows], dtype=np.float64)
         shape = shapes[0] if len(rows) == 1 else blend_shapes(shapes, weights)
         return shape + self._display
 
@@ -78,7 +93,7 @@ class FrameRenderer:
         and the shape maps the compositor still has to apply (None when there are none)."""
         rows, weights = self._rows(k)
         corpus = self.corpus
-        shown = np.asarray(corpus.landmarks[rows], dtype=np.float64) + self._display
+        shown = np.asarray(self._shapes[rows], dtype=np.float64) + self._display
         measured = np.asarray(corpus.raw_landmarks[rows], dtype=np.float64)
         if len(rows) == 1:
             if np.abs(shown[0] - measured[0]).max() <= SHAPE_TOLERANCE:
@@ -101,4 +116,4 @@ class FrameRenderer:
         return self.layers(k).image
 
 
-__all__ = ["SHAPE_TOLERANCE", "FrameRenderer"]
+__all__ = ["NORMALISED_SHAPES", "SHAPE_TOLERANCE", "FrameRenderer"]
