@@ -386,6 +386,38 @@ def test_shape_maps_move_the_mouth_within_the_one_resampling(corpus, recording_f
     assert same > 36 and moved_away < same - 6
 
 
+def test_frame_renderer_shows_measured_or_normalised_shapes(corpus):
+    """By default a frame shows its clip's measured shape (no shape warp); with
+    normalised_shapes it shows the normalised shape in the background recording's mouth offset,
+    with the shape maps for clips of other recordings and none for the background's own."""
+    from unitsel.render.frames import FrameRenderer
+    from unitsel.synthesizer import Synthesizer
+
+    synth = Synthesizer(corpus)
+    result = synth.synthesize(alignment=GRID / "align" / f"{HELD_OUT}.align", no_audio=True)
+    warp, background = result.warp, result.background
+    shown = FrameRenderer(corpus, warp, background, synth.mesh, synth.compositor,
+                          normalised_shapes=True)
+    offset = background.mouth_offset
+    assert offset is not None and np.abs(offset).max() > 0.002
+    background_recording = synth.background_stretch.recording
+    kinds = set()
+    for k in np.flatnonzero(~warp.morphed):
+        row = warp.rows[k, 0]
+        _, measured_shape, maps = result.renderer.patch(k)
+        np.testing.assert_allclose(measured_shape, corpus.raw_landmarks[row], atol=1e-6)
+        assert maps is None
+        _, shape, maps = shown.patch(k)
+        expected = corpus.landmarks[row].astype(np.float64)
+        expected[48:68] += offset
+        np.testing.assert_allclose(shape, expected, atol=1e-6)
+        own = corpus.frame_table["recording"][row] == background_recording
+        assert (maps is None) == bool(own)
+        kinds.add(bool(own))
+    assert False in kinds
+    synth.close()
+
+
 def test_colour_match_undoes_a_brightness_change(corpus):
     from unitsel.render.composite import Compositor
 
