@@ -69,14 +69,19 @@ def test_offsets_recover_known_recording_offsets():
     assert reference.recordings == 5
     np.testing.assert_allclose(reference.rest, MEAN_SHAPE[48:68] + np.median(true, axis=0),
                                atol=0.006)
-    estimated = [mouth_offset(m, reference) for m in mouths]
+    estimated = [mouth_offset(m, reference, vertical_shape=True) for m in mouths]
     assert {(e.source, e.n_frames) for e in estimated} == {("silence", 16)}
     for i in range(1, 5):  # the reference cancels: differences are the true ones
         np.testing.assert_allclose(estimated[i].offset - estimated[0].offset,
                                    true[i] - true[0], atol=0.004)
     before = rest_spread([m.rest for m in mouths])
-    after = rest_spread([m.rest - mouth_offset(m, reference).offset for m in mouths])
+    after = rest_spread([m.rest - e.offset for m, e in zip(mouths, estimated, strict=True)])
     assert all(after[k] < 1e-9 < before[k] for k in before), (before, after)
+    # the default offset leaves the lip openings: only position and width agree then
+    after = rest_spread([m.rest - mouth_offset(m, reference).offset for m in mouths])
+    assert after["centre_x"] < 1e-9 and after["centre_y"] < 1e-9
+    assert after["width"] < 0.01 * before["width"]  # (the corners keep their height difference)
+    assert after["inner_height"] == pytest.approx(before["inner_height"])
     # the speech frames (the mouth opening) do not move the rest estimate
     opened = [recording(true[0], np.random.default_rng(1), opening=o)[0] for o in (0.05, 0.3)]
     _, clips, lost = recording(true[0], rng)
