@@ -5,8 +5,9 @@ measure the video (``corpus_tools.measure.measure_recording``: face track, canon
 lips, patches), check that the alignment fits the video, turn every aligned unit into a clip and
 write it all with :class:`unitsel.corpus.CorpusWriter`. With several workers the recordings are
 measured in worker processes while the main process writes, in input order (so the same inputs
-always give the same unit ids). Statistics (``corpus_tools.stats``) are computed over the whole
-corpus at the end.
+always give the same unit ids). Once every recording is in, each one's mouth offset is estimated
+on its rest frames and removed (``corpus_tools.normalise``, DESIGN.md §4); statistics
+(``corpus_tools.stats``) are then computed over the whole, normalised corpus.
 
 A recording that fails
     fails the build (:class:`BuildError`): every recording is still read (alignments first,
@@ -34,7 +35,6 @@ Usable units
 
 from __future__ import annotations
 
-import math
 import os
 import sqlite3
 import sys
@@ -48,8 +48,9 @@ from pathlib import Path
 
 import numpy as np
 
+from corpus_tools.normalise import RecordingMouth, mouth_offset, mouth_reference, recording_mouth
 from corpus_tools.recording import RecordingTrack
-from unitsel.corpus import CorpusWriter, UnitClip
+from unitsel.corpus import CorpusWriter, UnitClip, lip_summary
 from unitsel.errors import AlignmentError, UnitselError
 from unitsel.files import describe_os_error
 from unitsel.text.utterance import Utterance
@@ -172,11 +173,6 @@ def check_alignment_fits(utterance: Utterance, track: RecordingTrack, alignment:
             path=str(alignment))
 
 
-def _mean(values: np.ndarray) -> float:
-    values = values[np.isfinite(values)]
-    return float(values.mean()) if values.size else math.nan
-
-
 def unit_clips(utterance: Utterance, track: RecordingTrack) -> list[UnitClip]:
     """One :class:`UnitClip` per aligned unit (frame-centre rule, module docstring)."""
     centres = frame_centres(track)
@@ -187,7 +183,6 @@ def unit_clips(utterance: Utterance, track: RecordingTrack) -> list[UnitClip]:
     for i, unit in enumerate(utterance.units):
         first, n, short = frame_span(centres, unit.start, unit.end)
         s = slice(first, first + n)
-        outer, inner, width = lips[s, 0], lips[s, 1], lips[s, 2]
         usable, reason = True, None
         n_lost = int(lost[s].sum())
         n_unreliable = int(unreliable[s].sum())
@@ -206,11 +201,7 @@ def unit_clips(utterance: Utterance, track: RecordingTrack) -> list[UnitClip]:
             position=i, label=unit.label, kind=str(unit.kind), viseme=int(unit.viseme),
             tone=unit.tone, context=(ctx[-2], ctx[-1], ctx[1], ctx[2]),
             start=float(unit.start), end=float(unit.end), first_frame=first, n_frames=n,
-            short=short,
-            h_first=float(inner[0]), h_last=float(inner[-1]), h_mean=_mean(inner),
-            w_first=float(width[0]), w_last=float(width[-1]), w_mean=_mean(width),
-            o_first=float(outer[0]), o_last=float(outer[-1]), o_mean=_mean(outer),
-            usable=usable, reason=reason))
+            short=short, **lip_summary(lips[s]), usable=usable, reason=reason))
     return clips
 
 
@@ -375,6 +366,7 @@ def build_corpus(
     show_progress: bool = True,
     log: Callable[[str], None] | None = None,
     failures: Sequence[BuildFailure] = (),
+    normalise: bool = True,
 ) -> BuildResult:
     """Index ``jobs`` into the corpus directory ``output``.
 
@@ -392,6 +384,10 @@ def build_corpus(
         ``if __name__ == "__main__":``, as for any multiprocessing code).
     failures : sequence of BuildFailure
         Failures found before the build (e.g. unpaired files), reported with the others.
+    normalise : bool
+        Remove each recording's mouth offset (``corpus_tools.normalise``); ``False`` stores
+        the measured values as the normalised ones too (zero offsets, for comparisons). With
+        ``append`` the existing corpus's reference is kept.
 
     Returns
     -------
@@ -435,7 +431,8 @@ def build_corpus(
     if result.failures:  # before any video is decoded
         raise BuildError(_in_order(result.failures, jobs), total, output)
     try:
-        _write(result, ready, jobs, language, output, workers, append, show_progress, log)
+        _write(result, ready, jobs, language, output, workers, append, show_progress, log,
+               normalise)
     except sqlite3.OperationalError as error:  # "database or disk is full"
         raise UnitselError(f"{output}: writing the corpus failed ({error}); nothing was "
                            "written") from None
@@ -454,9 +451,11 @@ def _in_order(failures: Sequence[BuildFailure], jobs: Sequence[RecordingJob]
 
 def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
            jobs: Sequence[RecordingJob], language: str, output: Path, workers: int,
-           append: bool, show_progress: bool, log: Callable[[str], None]) -> None:
-    """Measure and write the ``ready`` jobs, compute the statistics and commit; raise
-    :class:`BuildError` (nothing committed) when a recording fails."""
+           append: bool, show_progress: bool, log: Callable[[str], None],
+           normalise: bool = True) -> None:
+    """Measure and write the ``ready`` jobs, normalise the mouths (unless ``normalise`` is
+    False), compute the statistics and commit; raise :class:`BuildError` (nothing committed)
+    when a recording fails."""
     from corpus_tools import stats
 
     timings = result.timings
@@ -471,6 +470,7 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
                               "replace it"))
             else:
                 todo.append((job, utterance))
+        mouths: dict[int, RecordingMouth] = {}
         measured = iter(_measure_in_order([job.video for job, _ in todo], workers,
                                           show_progress))
         overall = _overall_progress(len(todo), show_progress)
@@ -495,7 +495,10 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
             if result.failures:  # checked only to list every failure: nothing is kept
                 continue
             _absolute_paths(track)
-            writer.add_recording(track, clips, alignment_path=absolute_path(job.alignment))
+            rec_id = writer.add_recording(track, clips,
+                                          alignment_path=absolute_path(job.alignment))
+            mouths[rec_id] = recording_mouth(track.canonical, clips, track.lost,
+                                             track.unreliable)
             result.recordings += 1
             result.frames += track.n_frames
             result.lost_frames += int(np.count_nonzero(track.lost))
@@ -511,6 +514,10 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
         if result.failures:
             raise BuildError(_in_order(result.failures, jobs), len(jobs), output)
         tick = time.perf_counter()
+        if normalise:
+            reference = writer.reference or mouth_reference(list(mouths.values()))
+            writer.normalise({rid: mouth_offset(m, reference) for rid, m in mouths.items()},
+                             reference)
         partial = writer.open_partial()
         try:
             writer.write_stats(stats.corpus_statistics(partial))

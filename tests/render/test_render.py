@@ -181,7 +181,7 @@ def test_mesh_warp_is_identity_for_the_same_shape(corpus):
 
     mesh = MorphMesh.build()
     row = corpus.units[5]["row"]
-    patch, shape = corpus.patches[row], corpus.landmarks[row]
+    patch, shape = corpus.patches[row], corpus.raw_landmarks[row]
     np.testing.assert_array_equal(mesh.warp(patch, shape, shape), patch)
 
 
@@ -192,7 +192,7 @@ def test_mesh_warp_moves_landmarks_onto_the_target_shape(corpus):
     mesh = MorphMesh.build()
     lips = corpus.lips[:, 1]
     closed, open_ = int(np.nanargmin(lips)), int(np.nanargmax(lips))
-    source, target = corpus.landmarks[closed], corpus.landmarks[open_]
+    source, target = corpus.raw_landmarks[closed], corpus.raw_landmarks[open_]
     to_pixels = LOWER_FACE.canonical_to_patch
     src_px = apply_transform(to_pixels, source)
     dst_px = apply_transform(to_pixels, target)
@@ -224,7 +224,7 @@ def test_morph_layers_blend_shape_and_images(corpus):
 
     mesh = MorphMesh.build()
     rows = np.array([corpus.units[3]["row"], corpus.units[40]["row"]])
-    patches, shapes = corpus.patches[rows], corpus.landmarks[rows]
+    patches, shapes = corpus.patches[rows], corpus.raw_landmarks[rows]
     patch, shape = morph_layers(mesh, patches, shapes, np.array([1.0, 0.0]))
     np.testing.assert_allclose(shape, shapes[0], atol=1e-6)
     assert np.abs(patch.astype(int) - patches[0]).max() <= 1
@@ -321,7 +321,7 @@ def test_background_photo_is_tracked(tmp_path, recording_frames, corpus):
     # the photo's pose: the tracker's landmarks of the same frame give the corpus's transform
     row = corpus.recordings[0].first_row + 10
     np.testing.assert_allclose(apply_transform(bg.to_canonical, corpus.image_landmarks[row]),
-                               corpus.landmarks[row], atol=0.05)
+                               corpus.raw_landmarks[row], atol=0.05)
 
 
 # --- composite ---------------------------------------------------------------------------------
@@ -337,8 +337,8 @@ def test_a_frames_own_patch_goes_back_where_it_came_from(corpus, recording_frame
         row = corpus.recordings[0].first_row + k
         frame = recording_frames[k]
         layers = compositor.composite(frame, corpus.transforms[row], corpus.patches[row],
-                                      corpus.landmarks[row], corpus.patches[row],
-                                      corpus.landmarks[row])
+                                      corpus.raw_landmarks[row], corpus.patches[row],
+                                      corpus.raw_landmarks[row])
         inside = layers.alpha_full() > 0.5
         assert inside.sum() > 2000
         assert psnr(layers.image[inside], frame[inside]) > 33
@@ -354,8 +354,8 @@ def test_composite_leaves_everything_outside_the_mask_alone(corpus, recording_fr
     frame = recording_frames[k]
     for blend in ("feather", "poisson"):
         layers = Compositor(blend=blend).composite(
-            frame, corpus.transforms[row], corpus.patches[source], corpus.landmarks[source],
-            corpus.patches[row], corpus.landmarks[row])
+            frame, corpus.transforms[row], corpus.patches[source], corpus.raw_landmarks[source],
+            corpus.patches[row], corpus.raw_landmarks[row])
         alpha = layers.alpha_full()
         outside = alpha == 0
         if blend == "feather":  # exactly the background
@@ -368,11 +368,90 @@ def test_composite_leaves_everything_outside_the_mask_alone(corpus, recording_fr
         np.testing.assert_array_equal(layers.image[beyond], frame[beyond])
         assert np.abs(layers.image.astype(int) - frame)[alpha > 0.9].mean() > 2
     # the mask's cheek edge stays inside the narrower face
-    shape = composite_shape(corpus.landmarks[source], corpus.landmarks[row])
+    shape = composite_shape(corpus.raw_landmarks[source], corpus.raw_landmarks[row])
     for j in (2, 3, 4, 12, 13, 14):
-        inner = min(abs(corpus.landmarks[source][j, 0]), abs(corpus.landmarks[row][j, 0]))
+        inner = min(abs(corpus.raw_landmarks[source][j, 0]), abs(corpus.raw_landmarks[row][j, 0]))
         assert abs(shape[j, 0]) <= inner - 0.1 + 1e-6
-    assert shape[8, 1] == max(corpus.landmarks[source][8, 1], corpus.landmarks[row][8, 1])
+    assert shape[8, 1] == max(corpus.raw_landmarks[source][8, 1], corpus.raw_landmarks[row][8, 1])
+
+
+def test_shape_maps_move_the_mouth_within_the_one_resampling(corpus, recording_frames):
+    """A patch composited with the mesh maps from its measured shape to another shape (the
+    mouth normalisation's way, unitsel.render.frames) shows a dot at the other shape's mouth
+    corner in the frame, and the same picture as warping the patch first (two resamplings)."""
+    from unitsel.face.canonical import invert_transform
+    from unitsel.render.composite import Compositor
+    from unitsel.render.morph import MorphMesh
+
+    mesh, compositor = MorphMesh.build(), Compositor(colour_match=False)
+    row = corpus.recordings[0].first_row + 30
+    measured = corpus.raw_landmarks[row].astype(np.float64)
+    shown = measured.copy()
+    shown[48:68] += [0.08, -0.05]  # two to three frame pixels on GRID
+    shown[48:68, 0] *= 1.06  # and a wider mouth
+    transform = corpus.transforms[row].astype(np.float64)
+    frame = np.zeros_like(recording_frames[30])
+    to_pixels = LOWER_FACE.canonical_to_patch
+    dot = np.zeros((*LOWER_FACE.shape, 3), np.uint8)
+    corner = apply_transform(to_pixels, measured[54])
+    cv2.circle(dot, tuple(round(float(v) * 4) for v in corner), 6, (255, 255, 255), -1,
+               lineType=cv2.LINE_AA, shift=2)
+
+    def centre(image: np.ndarray) -> np.ndarray:
+        weight = image[..., 0].astype(np.float64)
+        ys, xs = np.mgrid[0:image.shape[0], 0:image.shape[1]]
+        return np.array([(weight * xs).sum(), (weight * ys).sum()]) / weight.sum()
+
+    def where(points: np.ndarray) -> np.ndarray:  # canonical -> frame pixels
+        return apply_transform(invert_transform(transform), points)
+
+    maps = mesh.warp_maps(measured, shown)
+    moved = compositor.composite(frame, transform, dot, shown, shape_maps=maps).image
+    still = compositor.composite(frame, transform, dot, shown).image
+    assert np.linalg.norm(centre(moved) - where(shown[54])) < 0.35
+    assert np.linalg.norm(centre(still) - where(shown[54])) > 2.0
+    # the same picture as a patch warped first (two resamplings), on a real patch
+    patch = corpus.patches[row]
+    once = compositor.composite(recording_frames[30], transform, patch, shown, shape_maps=maps)
+    twice = compositor.composite(recording_frames[30], transform,
+                                 mesh.warp(patch, measured, shown), shown)
+    plain = compositor.composite(recording_frames[30], transform, patch, shown)
+    inside = once.alpha_full() > 0.5
+    same, moved_away = (psnr(once.image[inside], other.image[inside]) for other in (twice, plain))
+    print(f"PSNR once vs twice {same:.1f} dB, vs unwarped {moved_away:.1f} dB")
+    assert same > 36 and moved_away < same - 6
+
+
+def test_frame_renderer_shows_measured_or_normalised_shapes(corpus):
+    """By default a frame shows its clip's measured shape (no shape warp); with
+    normalised_shapes it shows the normalised shape in the background recording's mouth offset,
+    with the shape maps for clips of other recordings and none for the background's own."""
+    from unitsel.render.frames import FrameRenderer
+    from unitsel.synthesizer import Synthesizer
+
+    synth = Synthesizer(corpus)
+    result = synth.synthesize(alignment=GRID / "align" / f"{HELD_OUT}.align", no_audio=True)
+    warp, background = result.warp, result.background
+    shown = FrameRenderer(corpus, warp, background, synth.mesh, synth.compositor,
+                          normalised_shapes=True)
+    offset = background.mouth_offset
+    assert offset is not None and np.abs(offset).max() > 0.002
+    background_recording = synth.background_stretch.recording
+    kinds = set()
+    for k in np.flatnonzero(~warp.morphed):
+        row = warp.rows[k, 0]
+        _, measured_shape, maps = result.renderer.patch(k)
+        np.testing.assert_allclose(measured_shape, corpus.raw_landmarks[row], atol=1e-6)
+        assert maps is None
+        _, shape, maps = shown.patch(k)
+        expected = corpus.landmarks[row].astype(np.float64)
+        expected[48:68] += offset
+        np.testing.assert_allclose(shape, expected, atol=1e-6)
+        own = corpus.frame_table["recording"][row] == background_recording
+        assert (maps is None) == bool(own)
+        kinds.add(bool(own))
+    assert False in kinds
+    synth.close()
 
 
 def test_colour_match_undoes_a_brightness_change(corpus):
@@ -380,7 +459,7 @@ def test_colour_match_undoes_a_brightness_change(corpus):
 
     compositor = Compositor()
     row = int(corpus.units[30]["row"])
-    patch, shape = corpus.patches[row], corpus.landmarks[row]
+    patch, shape = corpus.patches[row], corpus.raw_landmarks[row]
     darker = np.clip(patch.astype(np.float64) * 0.85 - 6, 0, 255).astype(np.uint8)
     gain, offset = compositor.colour_correction(darker, patch, compositor.mask(shape))
     restored = darker.astype(np.float64) * gain + offset
@@ -397,11 +476,11 @@ def test_composite_of_a_face_half_outside_the_frame(corpus, recording_frames):
     frame = recording_frames[0]
     # move the face so that its lower half is below the frame's bottom edge
     shifted[1, 2] -= 150 * np.hypot(shifted[0, 0], shifted[1, 0])
-    layers = Compositor().composite(frame, shifted, corpus.patches[row], corpus.landmarks[row])
+    layers = Compositor().composite(frame, shifted, corpus.patches[row], corpus.raw_landmarks[row])
     assert layers.image.shape == frame.shape
     gone = corpus.transforms[row].astype(np.float64).copy()
     gone[0, 2] += 50.0  # far outside: nothing to paste
-    layers = Compositor().composite(frame, gone, corpus.patches[row], corpus.landmarks[row])
+    layers = Compositor().composite(frame, gone, corpus.patches[row], corpus.raw_landmarks[row])
     np.testing.assert_array_equal(layers.image, frame)
 
 
