@@ -21,8 +21,12 @@ Metrics (:mod:`benchmarks.metrics`), per sentence
     join the mouth speed over the recording's 95th percentile speed (mean ratio, and the share
     of joins above 1); PSNR of the output against its
     background outside the composite mask (mean over frames, after encoding), the share of
-    outside pixels that differ before encoding (must be 0), and the share of output frames in
-    which the tracker finds the face.
+    outside pixels that differ before encoding (must be 0), the share of output frames in
+    which the tracker finds the face, and the *mouth sharpness*: the Laplacian variance in the
+    mouth box over that in the eyes box of the same frames (median over frames,
+    :func:`benchmarks.metrics.relative_sharpness`, the definition of the independent meter
+    ``shared/meters/sharpness.py``), of the decoded mp4 over that of the recording (1 = the
+    mouth is as sharp, relative to its own eyes, as in the recording).
 
 The **tracker floor** (:func:`tracker_floor`): the recording itself encoded by the renderer's
 encoder and measured again, compared with its first measurement.
@@ -59,6 +63,9 @@ class Reference:
     image_landmarks : ndarray, shape (F, 68, 2)
         Landmarks in image pixels (to crop contact sheets).
     lost : ndarray, shape (F,), bool
+    sharpness : float or None
+        Mouth over eyes Laplacian variance of the recording (:func:`reference_sharpness`
+        fills it on first use).
     """
 
     path: Path
@@ -69,6 +76,7 @@ class Reference:
     pixels_per_unit: float
     image_landmarks: np.ndarray
     lost: np.ndarray
+    sharpness: float | None = None
 
     @property
     def n_frames(self) -> int:
@@ -127,6 +135,21 @@ def compare_tracks(lips: np.ndarray, mouth: np.ndarray | None, reference: Refere
     return out
 
 
+def reference_sharpness(reference: Reference) -> float:
+    """The recording's mouth-over-eyes sharpness (module docstring), computed once."""
+    if reference.sharpness is None:
+        reference.sharpness = metrics.relative_sharpness(decode(reference.path),
+                                                         reference.image_landmarks)
+    return reference.sharpness
+
+
+def mouth_sharpness(frames: Sequence[np.ndarray], landmarks: np.ndarray,
+                    reference: Reference) -> float:
+    """Mouth sharpness of ``frames`` (with their image ``landmarks``) relative to the
+    recording's (module docstring)."""
+    return metrics.relative_sharpness(frames, landmarks) / reference_sharpness(reference)
+
+
 def decode(path: Path) -> list[np.ndarray]:
     """Every RGB frame of a video (:func:`unitsel.media.video.iter_frames`)."""
     from unitsel.media.video import iter_frames
@@ -148,6 +171,7 @@ def tracker_floor(reference: Reference, work: Path) -> dict[str, float]:
     values = [metrics.psnr(a, b) for a, b in zip(decoded, frames, strict=False)]
     result["psnr_outside"] = float(np.mean(values)) if values else math.nan
     result["face_found"] = float(1.0 - again.lost.mean())
+    result["mouth_sharpness"] = mouth_sharpness(decoded, again.image_landmarks, reference)
     out.unlink(missing_ok=True)
     del result["join_speed"], result["joins_fast"]  # the recording has no joins
     return result
@@ -194,6 +218,7 @@ def render_and_measure(result, reference: Reference, work: Path, keep: bool = Fa
     out["psnr_outside"] = float(np.mean(psnrs)) if psnrs else math.nan
     out["outside_changed"] = changed / outside if outside else math.nan
     out["face_found"] = float(1.0 - measured.lost.mean())
+    out["mouth_sharpness"] = mouth_sharpness(decoded, measured.image_landmarks, reference)
     if not keep:
         return Rendered(out)
     return Rendered(out, decoded, measured.lips, measured.image_landmarks)
@@ -215,6 +240,8 @@ __all__ = [
     "compare_tracks",
     "decode",
     "measure_reference",
+    "mouth_sharpness",
+    "reference_sharpness",
     "render_and_measure",
     "tracker_floor",
     "truth_reference",

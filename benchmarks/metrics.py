@@ -13,7 +13,7 @@ Units: lip measures and landmarks in canonical units (inter-ocular distance 1,
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 import numba
 import numpy as np
@@ -261,6 +261,55 @@ def pixels_per_unit(to_canonical: np.ndarray) -> np.ndarray:
         return 1.0 / scale
 
 
+SHARPNESS_PAD = 0.15
+"""Each box of :func:`region_sharpness` is padded by this share of its width and height."""
+SHARPNESS_STEP = 3
+"""Every 3rd frame is measured (as the independent meter ``shared/meters/sharpness.py``)."""
+
+
+def _box(points: np.ndarray, pad: float, shape: tuple[int, ...]) -> tuple[slice, slice]:
+    x0, y0 = points.min(axis=0)
+    x1, y1 = points.max(axis=0)
+    w, h = x1 - x0, y1 - y0
+    x0, x1 = int(max(0, x0 - pad * w)), int(min(shape[1], x1 + pad * w))
+    y0, y1 = int(max(0, y0 - pad * h)), int(min(shape[0], y1 + pad * h))
+    return slice(y0, y1), slice(x0, x1)
+
+
+def region_sharpness(image: np.ndarray, landmarks: np.ndarray) -> float:
+    """Laplacian variance inside the mouth box over that inside the eyes box of one frame.
+
+    The boxes are the bounding boxes of landmarks 48–67 and 36–47 (image pixels), padded by
+    :data:`SHARPNESS_PAD`; the Laplacian is OpenCV's 3x3 one of the grey image (float64). This
+    is the definition of the independent meter ``shared/meters/sharpness.py``. NaN when the
+    landmarks are unknown or a box is empty or flat.
+    """
+    import cv2
+
+    points = np.asarray(landmarks, dtype=np.float64)
+    if not np.isfinite(points[36:68]).all():
+        return math.nan
+    grey = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2GRAY).astype(np.float64)
+    laplacian = cv2.Laplacian(grey, cv2.CV_64F)
+    mouth = laplacian[_box(points[48:68], SHARPNESS_PAD, grey.shape)]
+    eyes = laplacian[_box(points[36:48], SHARPNESS_PAD, grey.shape)]
+    if not mouth.size or not eyes.size:
+        return math.nan
+    eyes_variance = float(eyes.var())
+    return float(mouth.var()) / eyes_variance if eyes_variance > 0 else math.nan
+
+
+def relative_sharpness(frames: Sequence[np.ndarray], landmarks: np.ndarray,
+                       step: int = SHARPNESS_STEP) -> float:
+    """Median over every ``step``-th frame of :func:`region_sharpness` (frames where the face
+    is known): how sharp the mouth is relative to the eyes of the same frames. The ratio of
+    an output's value to its recording's is the mouth sharpness the harness reports."""
+    values = [region_sharpness(frame, points)
+              for frame, points in list(zip(frames, landmarks, strict=False))[::step]]
+    values = [v for v in values if np.isfinite(v)]
+    return float(np.median(values)) if values else math.nan
+
+
 def summary(values: Iterable[float]) -> dict[str, float]:
     """Mean, standard deviation (n - 1), median, min, max and count of the finite values."""
     x = np.array([v for v in values if v is not None], dtype=np.float64)
@@ -284,6 +333,8 @@ __all__ = [
     "pixels_per_unit",
     "psnr",
     "psnr_outside_mask",
+    "region_sharpness",
+    "relative_sharpness",
     "rmse",
     "summary",
 ]

@@ -37,9 +37,11 @@ METRICS: dict[str, tuple[str, int, str]] = {
     "psnr_outside": ("PSNR outside mask (dB)", 1, "high"),
     "outside_changed": ("outside pixels changed", 3, "zero"),
     "face_found": ("face found", 3, "one"),
+    "mouth_sharpness": ("mouth sharpness", 2, "one"),
 }
 RENDERED_COLUMNS = ("height_rmse", "width_rmse", "height_r", "width_r", "dtw", "lmd", "lmd_px",
-                    "lmd_centred", "join_speed", "joins_fast", "psnr_outside", "face_found")
+                    "lmd_centred", "join_speed", "joins_fast", "psnr_outside", "face_found",
+                    "mouth_sharpness")
 PLANNED_COLUMNS = ("height_rmse", "width_rmse", "height_r", "width_r", "dtw", "lmd",
                    "lmd_centred", "join_speed")
 PLANNED_METHODS = (*RENDERED_METHODS, "dvm", "dvm_corpus", "floor", "truth_floor")
@@ -298,7 +300,7 @@ def write_readme_section(results: dict, path: Path) -> None:
                   "mouth landmarks re-detected on the rendered mp4, mean ± std over "
                   "sentences:", ""]
         columns = ("lmd", "lmd_px", "lmd_centred", "height_rmse", "height_r", "dtw",
-                   "join_speed", "face_found")
+                   "join_speed", "face_found", "mouth_sharpness")
         lines += method_table(grid, "rendered", (*RENDERED_METHODS, "floor"), columns)
         lines += ["", "Lip tracks only (the DVM renders another face on GRID):", ""]
         lines += method_table(grid, "planned", ("unitsel", "dvm", "dvm_corpus", "floor"),
@@ -312,7 +314,7 @@ def write_readme_section(results: dict, path: Path) -> None:
     if demo:
         lines += ["**Demo speaker (Mandarin)**, rendered output re-detected:", ""]
         lines += method_table(demo, "rendered", ("unitsel", "random", "static", "floor"),
-                              ("lmd", "height_rmse", "height_r", "dtw"))
+                              ("lmd", "height_rmse", "height_r", "dtw", "mouth_sharpness"))
         lines += [""]
     if "speed" in results:
         keep = [r for r in results["speed"]["rows"] if r["floor"] is not None]

@@ -33,13 +33,17 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from corpus_tools.recording import RecordingTrack
-from unitsel.corpus import CorpusWriter, UnitClip
+from unitsel.corpus import CorpusWriter, UnitClip, is_corpus
 from unitsel.errors import AlignmentError, UnitselError
 from unitsel.text.utterance import Utterance
+
+if TYPE_CHECKING:
+    from unitsel.face.canonical import PatchGeometry
 
 #: Media file endings the folder form of ``build`` treats as recordings.
 VIDEO_SUFFIXES = (".mp4", ".mpg", ".mpeg", ".mov", ".avi", ".mkv", ".webm", ".m4v")
@@ -50,6 +54,8 @@ ALIGNMENT_FOLDERS = ("align", "alignments", "alignment")
 
 #: A unit is unusable when more than this share of its frames is flagged unreliable.
 MAX_UNRELIABLE_SHARE = 0.5
+#: Recordings (evenly spaced over a build's) whose face size sets the corpus's patch resolution.
+PROBE_RECORDINGS = 5
 
 
 @dataclass(frozen=True)
@@ -240,24 +246,27 @@ def _overall_progress(total: int, enabled: bool):
                 dynamic_ncols=True, disable=None)
 
 
-def measure(video: Path, show_progress: bool = False, position: int = 0) -> RecordingTrack:
-    """Measure one recording (``corpus_tools.measure.measure_recording``) with a progress bar."""
+def measure(video: Path, show_progress: bool = False, position: int = 0,
+            geometry: PatchGeometry | None = None) -> RecordingTrack:
+    """Measure one recording (``corpus_tools.measure.measure_recording``) with a progress bar;
+    patches of ``geometry`` (default :data:`unitsel.face.canonical.LOWER_FACE`)."""
     from corpus_tools.measure import measure_recording
+    from unitsel.face.canonical import LOWER_FACE
 
     bar = _progress(str(video), position, show_progress)
     try:
-        return measure_recording(video, progress=bar)
+        return measure_recording(video, progress=bar, geometry=geometry or LOWER_FACE)
     finally:
         if bar is not None:
             bar.close()
 
 
-def _measure_here(video: Path, show_progress: bool, position: int = 0
-                  ) -> tuple[str, RecordingTrack | str]:
+def _measure_here(video: Path, show_progress: bool, position: int = 0,
+                  geometry: PatchGeometry | None = None) -> tuple[str, RecordingTrack | str]:
     """``("ok", track)`` or ``("error", message)``: a recording that cannot be measured is
     reported, and the build goes on with the others."""
     try:
-        return "ok", measure(video, show_progress, position)
+        return "ok", measure(video, show_progress, position, geometry)
     except UnitselError as error:
         return "error", str(error)
     except Exception as error:  # an unexpected failure of one recording must not stop the rest
@@ -265,17 +274,18 @@ def _measure_here(video: Path, show_progress: bool, position: int = 0
                          "(please report this)")
 
 
-def _measure_job(video: str, show_progress: bool) -> tuple[str, RecordingTrack | str]:
+def _measure_job(video: str, show_progress: bool, geometry: PatchGeometry
+                 ) -> tuple[str, RecordingTrack | str]:
     """Worker entry point (errors travel back as text, so every one arrives intact)."""
-    return _measure_here(Path(video), show_progress, position=_worker_slot + 1)
+    return _measure_here(Path(video), show_progress, _worker_slot + 1, geometry)
 
 
-def _measure_in_order(videos: Sequence[Path], workers: int, show_progress: bool
-                      ) -> Iterable[tuple[str, RecordingTrack | str]]:
+def _measure_in_order(videos: Sequence[Path], workers: int, show_progress: bool,
+                      geometry: PatchGeometry) -> Iterable[tuple[str, RecordingTrack | str]]:
     """Measurements of ``videos`` in input order; ``workers`` processes (spawn) when > 1."""
     if workers <= 1 or len(videos) <= 1:
         for video in videos:
-            yield _measure_here(video, show_progress, position=1)
+            yield _measure_here(video, show_progress, 1, geometry)
         return
     context = get_context("spawn")
     slots = context.Queue()
@@ -293,27 +303,57 @@ def _measure_in_order(videos: Sequence[Path], workers: int, show_progress: bool
         queue = iter(videos)
         window = 2 * workers  # measured tracks wait in memory at most this many at a time
         for video in queue:
-            pending.append(pool.submit(_measure_job, str(video), show_progress))
+            pending.append(pool.submit(_measure_job, str(video), show_progress, geometry))
             if len(pending) >= window:
                 break
         while pending:
             result = pending.popleft().result()
             nxt = next(queue, None)
             if nxt is not None:
-                pending.append(pool.submit(_measure_job, str(nxt), show_progress))
+                pending.append(pool.submit(_measure_job, str(nxt), show_progress, geometry))
             yield result
 
 
 # --- the whole build ------------------------------------------------------------------------
 
 
-def _patch_geometry() -> tuple[tuple[int, int], dict]:
-    """Patch size (H, W) and geometry of ``unitsel.face.canonical`` for the corpus meta."""
-    from unitsel.face import canonical
+def choose_patch_geometry(videos: Sequence[Path], output: Path | None = None,
+                          append: bool = False) -> tuple[PatchGeometry, dict]:
+    """The patch geometry of a build and its description for the corpus meta.
 
-    geometry = canonical.patch_geometry() if hasattr(canonical, "patch_geometry") else {}
-    shape = (int(canonical.PATCH_HEIGHT), int(canonical.PATCH_WIDTH))
-    return shape, dict(geometry)
+    Appending keeps the existing corpus's geometry (:data:`~unitsel.face.canonical.LOWER_FACE`
+    for a corpus that stored none). Otherwise the face is measured on the first frames of
+    :data:`PROBE_RECORDINGS` recordings evenly spaced over ``videos``
+    (:func:`corpus_tools.measure.face_size`) and the patches get
+    :func:`unitsel.face.canonical.pixels_per_unit_for` their median inter-ocular distance.
+    """
+    from corpus_tools.measure import face_size
+    from unitsel.face.canonical import LOWER_FACE, PatchGeometry, pixels_per_unit_for
+    from unitsel.face.tracker import load_face_models
+
+    if append and output is not None and is_corpus(Path(output)):
+        from unitsel.corpus import Corpus
+
+        with Corpus.open(output) as existing:
+            stored = dict(existing.patch_geometry)
+        try:
+            geometry = PatchGeometry.from_dict(stored) if stored else LOWER_FACE
+        except (KeyError, TypeError, ValueError):
+            geometry = LOWER_FACE
+        return geometry, stored or geometry.to_dict()
+    videos = list(videos)
+    n = min(PROBE_RECORDINGS, len(videos))
+    probed = [videos[(k * len(videos)) // n] for k in range(n)]
+    models = load_face_models() if probed else None
+    sizes = np.array([face_size(video, models=models) for video in probed], dtype=np.float64)
+    sizes = sizes[np.isfinite(sizes)]
+    inter_ocular = float(np.median(sizes)) if sizes.size else math.nan
+    geometry = LOWER_FACE.with_pixels_per_unit(pixels_per_unit_for(inter_ocular))
+    described = {**geometry.to_dict(),
+                 "inter_ocular_pixels": round(inter_ocular, 2) if sizes.size else None,
+                 "chosen_from": f"median inter-ocular distance of {sizes.size} recordings "
+                                "(corpus_tools.build.choose_patch_geometry)"}
+    return geometry, described
 
 
 def build_corpus(
@@ -384,8 +424,10 @@ def build_corpus(
     if not ready:
         raise UnitselError(_nothing_indexed(result.failures))
 
-    shape, geometry = _patch_geometry()
-    with CorpusWriter(output, language, shape, geometry, append=append) as writer:
+    geometry, described = choose_patch_geometry([job.video for job, _ in ready], output, append)
+    log(f"patches: {geometry.width} x {geometry.height} pixels "
+        f"({geometry.pixels_per_unit:g} per inter-ocular distance)")
+    with CorpusWriter(output, language, geometry.shape, described, append=append) as writer:
         result.notes.extend(writer.notes)
         todo = []
         for job, utterance in ready:
@@ -396,7 +438,7 @@ def build_corpus(
             else:
                 todo.append((job, utterance))
         measured = iter(_measure_in_order([job.video for job, _ in todo], workers,
-                                          show_progress))
+                                          show_progress, geometry))
         overall = _overall_progress(len(todo), show_progress)
         for job, utterance in todo:
             tick = time.perf_counter()
@@ -527,6 +569,7 @@ __all__ = [
     "RecordingJob",
     "build_corpus",
     "check_alignment_fits",
+    "choose_patch_geometry",
     "frame_centres",
     "frame_span",
     "measure",

@@ -20,9 +20,11 @@ from corpus_tools.recording import RecordingTrack
 from unitsel.errors import UnitselError
 from unitsel.face.canonical import (
     LOWER_FACE,
+    PatchGeometry,
     apply_transform,
     lip_measurements,
     lower_face_masks,
+    source_pixels_per_unit,
     to_canonical_transform,
     warp_to_patch,
 )
@@ -41,6 +43,8 @@ PROGRESS_EVERY = 25
 PATCH_BATCH = 16
 """Frames whose poses are fitted together (colour frames wait at most this long, plus the
 smoothing window)."""
+PROBE_FRAMES = 10
+"""Frames :func:`face_size` measures the face on."""
 
 
 def _progress_reporter(progress: Any, total: int) -> Callable[[int], None]:
@@ -64,7 +68,8 @@ def _progress_reporter(progress: Any, total: int) -> Callable[[int], None]:
 
 
 def measure_recording(path: str | Path, progress: Any = None,
-                      models: FaceModels | None = None) -> RecordingTrack:
+                      models: FaceModels | None = None,
+                      geometry: PatchGeometry = LOWER_FACE) -> RecordingTrack:
     """Measure every frame of a recording.
 
     Parameters
@@ -76,6 +81,9 @@ def measure_recording(path: str | Path, progress: Any = None,
         ``progress(frames_done, frames_total)``; ``frames_total`` is the probe's estimate.
     models : FaceModels, optional
         dlib models (:func:`unitsel.face.tracker.load_face_models`, loaded once per process).
+    geometry : PatchGeometry
+        Where and at what resolution the patches and masks are cut (a corpus build passes the
+        one it chose for all its recordings, :func:`unitsel.face.canonical.pixels_per_unit_for`).
 
     Returns
     -------
@@ -88,19 +96,41 @@ def measure_recording(path: str | Path, progress: Any = None,
     """
     path = Path(path)
     with VideoReader(path) as reader:
-        return _measure(reader, progress, models)
+        return _measure(reader, progress, models, geometry)
+
+
+def face_size(path: str | Path, frames: int = PROBE_FRAMES,
+              models: FaceModels | None = None) -> float:
+    """Median inter-ocular distance (pixels) of the face over the first ``frames`` frames of
+    a video in which it is found (NaN when it is found in none of them, or the file cannot be
+    read): what a corpus build chooses its patch resolution from."""
+    tracker = FaceTracker(models)
+    sizes: list[float] = []
+    try:
+        with VideoReader(Path(path)) as reader:
+            for _time, rgb in reader.frames():
+                observation = tracker.update(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY))
+                if observation.landmarks is not None:
+                    transform = to_canonical_transform(np.asarray(observation.landmarks,
+                                                                  dtype=np.float64))
+                    sizes.append(float(source_pixels_per_unit(transform)))
+                if len(sizes) >= frames:
+                    break
+    except UnitselError:
+        return float("nan")
+    return float(np.median(sizes)) if sizes else float("nan")
 
 
 class _Frames:
     """Per-frame arrays that grow as frames arrive (capacity doubles; lost frames keep the
     fill value: NaN, or 0 for patches)."""
 
-    def __init__(self, capacity: int):
+    def __init__(self, capacity: int, shape: tuple[int, int]):
         self.capacity = max(16, capacity)
         self.raw = np.full((self.capacity, 68, 2), np.nan)
         self.landmarks = np.full((self.capacity, 68, 2), np.nan)
         self.to_canonical = np.full((self.capacity, 2, 3), np.nan)
-        self.patches = np.zeros((self.capacity, *LOWER_FACE.shape, 3), dtype=np.uint8)
+        self.patches = np.zeros((self.capacity, *shape, 3), dtype=np.uint8)
 
     def reserve(self, index: int) -> None:
         if index < self.capacity:
@@ -118,12 +148,13 @@ class _Frames:
             setattr(self, name, array.copy() if n < 0.9 * self.capacity else array)
 
 
-def _measure(reader: VideoReader, progress: Any, models: FaceModels | None) -> RecordingTrack:
+def _measure(reader: VideoReader, progress: Any, models: FaceModels | None,
+             geometry: PatchGeometry) -> RecordingTrack:
     path, info = reader.path, reader.info
     report = _progress_reporter(progress, info.n_frames)
     tracker = FaceTracker(models)
     smoother = LandmarkSmoother(smoothing_window(info.fps))
-    frames = _Frames(info.n_frames + 8)
+    frames = _Frames(info.n_frames + 8, geometry.shape)
     times: list[float] = []
     unreliable: list[bool] = []
     waiting: dict[int, np.ndarray] = {}  # colour frames whose smoothed landmarks are not final
@@ -138,9 +169,9 @@ def _measure(reader: VideoReader, progress: Any, models: FaceModels | None) -> R
         to_canonical = to_canonical_transform(batch)
         frames.landmarks[indices] = batch
         frames.to_canonical[indices] = to_canonical
-        for index, to_patch in zip(indices, LOWER_FACE.image_to_patch(to_canonical),
+        for index, to_patch in zip(indices, geometry.image_to_patch(to_canonical),
                                    strict=True):
-            frames.patches[index] = warp_to_patch(waiting.pop(index), to_patch)
+            frames.patches[index] = warp_to_patch(waiting.pop(index), to_patch, geometry)
         ready.clear()
 
     def finish(done: list) -> None:
@@ -195,5 +226,5 @@ def _measure(reader: VideoReader, progress: Any, models: FaceModels | None) -> R
         canonical=canonical.astype(np.float32),
         lips=lip_measurements(canonical),
         lost=lost, unreliable=flags & ~lost,
-        patches=frames.patches, masks=lower_face_masks(canonical),
+        patches=frames.patches, masks=lower_face_masks(canonical, geometry),
         audio=info.audio, notes=notes)

@@ -211,15 +211,8 @@ class Synthesizer:
 
     @staticmethod
     def _corpus_geometry(corpus) -> PatchGeometry:
-        stored = getattr(corpus, "patch_geometry", None) or {}
-        try:
-            geometry = PatchGeometry.from_dict(stored) if stored else LOWER_FACE
-        except (KeyError, TypeError, ValueError):
-            geometry = LOWER_FACE
-        if geometry.shape != tuple(corpus.patch_shape):
-            raise UnitselError(f"{corpus.path}: patches of {corpus.patch_shape} do not match "
-                               f"their stored geometry {geometry.shape}; rebuild the corpus")
-        return geometry
+        geometry = getattr(corpus, "geometry", None)  # unitsel.corpus.Corpus.geometry
+        return geometry if isinstance(geometry, PatchGeometry) else LOWER_FACE
 
     # --- the background (expensive: chosen or tracked once per synthesiser) ---
 

@@ -147,3 +147,28 @@ def test_summary_of_values_ignores_missing_ones():
     assert s == {"mean": 2.0, "std": 1.0, "median": 2.0, "min": 1.0, "max": 3.0, "n": 3}
     assert metrics.summary([])["n"] == 0 and math.isnan(metrics.summary([])["mean"])
     assert metrics.summary([4.0])["std"] == 0.0
+
+
+def test_region_sharpness_is_mouth_over_eyes_laplacian_variance():
+    import cv2
+
+    rng = np.random.default_rng(5)
+    image = np.full((200, 200, 3), 128, np.uint8)
+    image[20:60, 20:180] = rng.integers(0, 256, (40, 160, 1), dtype=np.uint8)  # eyes
+    image[120:170, 50:150] = rng.integers(0, 256, (50, 100, 1), dtype=np.uint8)  # mouth
+    landmarks = np.zeros((68, 2))
+    landmarks[36:48] = np.column_stack([np.linspace(30, 170, 12), np.linspace(30, 50, 12)])
+    landmarks[48:68] = np.column_stack([np.linspace(60, 140, 20), np.linspace(130, 160, 20)])
+    sharp = metrics.region_sharpness(image, landmarks)
+    grey = cv2.Laplacian(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(float), cv2.CV_64F)
+    expected = grey[125:164, 48:152].var() / grey[27:53, 9:191].var()
+    assert sharp == pytest.approx(expected)
+    blurred = image.copy()
+    blurred[100:190] = cv2.GaussianBlur(image, (0, 0), 1.0)[100:190]
+    soft = metrics.region_sharpness(blurred, landmarks)
+    assert soft < 0.5 * sharp
+    frames = [image, blurred, blurred, image, blurred, blurred]
+    assert metrics.relative_sharpness(frames, np.stack([landmarks] * 6)) == pytest.approx(sharp)
+    lost = np.full((68, 2), np.nan)
+    assert np.isnan(metrics.region_sharpness(image, lost))
+    assert np.isnan(metrics.relative_sharpness([image], lost[None]))

@@ -412,11 +412,17 @@ def grid_corpus(tmp_path_factory) -> Path:
 
 
 def test_grid_corpus_api(grid_corpus):
-    from unitsel.face.canonical import LOWER_FACE, PATCH_HEIGHT, PATCH_WIDTH
+    from unitsel.face.canonical import LOWER_FACE, pixels_per_unit_for
 
     with Corpus.open(grid_corpus) as corpus:
+        # the patch resolution follows the corpus's face size (GRID: ~45 px between the eyes)
+        geometry = corpus.geometry
+        inter_ocular = corpus.patch_geometry["inter_ocular_pixels"]
+        assert 40 < inter_ocular < 50
+        assert geometry.pixels_per_unit == pixels_per_unit_for(inter_ocular) > 50
+        assert geometry == LOWER_FACE.with_pixels_per_unit(geometry.pixels_per_unit)
+        PATCH_HEIGHT, PATCH_WIDTH = geometry.shape
         assert corpus.patch_shape == (PATCH_HEIGHT, PATCH_WIDTH)
-        assert corpus.patch_geometry["pixels_per_unit"] == LOWER_FACE.pixels_per_unit
         assert corpus.patches.shape == (corpus.n_frames, PATCH_HEIGHT, PATCH_WIDTH, 3)
         assert [r.n_frames for r in corpus.recordings] == [75, 75, 75]
         assert all(r.fps == 25 for r in corpus.recordings)

@@ -268,6 +268,22 @@ def test_patch_geometry():
     assert geometry.left < shape[2:15, 0].min() - 0.1 and geometry.right > shape[2:15, 0].max()
 
 
+def test_patch_resolution_follows_the_face_size_within_its_limits():
+    pick = canonical.pixels_per_unit_for
+    assert pick(45.5) == round(canonical.PATCH_OVERSAMPLING * 45.5) == 57
+    assert pick(10.0) == pick(float("nan")) == pick(-3.0) == canonical.MIN_PIXELS_PER_UNIT
+    assert pick(114.0) == pick(400.0) == canonical.MAX_PIXELS_PER_UNIT
+    geometry = canonical.LOWER_FACE.with_pixels_per_unit(pick(45.5))
+    assert geometry.shape == (round(1.85 * 57), round(2.5 * 57))
+    assert canonical.PatchGeometry.from_dict(canonical.patch_geometry(geometry)) == geometry
+    # the memory cap: a capped patch (RGB + mask) stays within 120 KB a frame
+    big = canonical.LOWER_FACE.with_pixels_per_unit(canonical.MAX_PIXELS_PER_UNIT)
+    assert big.height * big.width * 4 <= 120_000
+    to_canonical = random_similarity(np.random.default_rng(3))
+    assert np.isclose(canonical.source_pixels_per_unit(to_canonical),
+                      1 / np.sqrt(abs(np.linalg.det(to_canonical[:, :2]))))
+
+
 def test_mask_is_bounded_by_the_jaw():
     geometry = canonical.LOWER_FACE
     mask = canonical.lower_face_mask(canonical.MEAN_SHAPE)

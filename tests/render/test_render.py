@@ -14,7 +14,7 @@ import pytest
 
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
-from unitsel.face.canonical import LOWER_FACE, apply_transform, warp_patch
+from unitsel.face.canonical import apply_transform, warp_patch
 from unitsel.media.video import iter_frames
 
 DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
@@ -143,7 +143,7 @@ def test_short_runs_between_joins_still_sum_to_one():
 def test_mesh_warp_is_identity_for_the_same_shape(corpus):
     from unitsel.render.morph import MorphMesh
 
-    mesh = MorphMesh.build()
+    mesh = MorphMesh.build(corpus.geometry)
     row = corpus.units[5]["row"]
     patch, shape = corpus.patches[row], corpus.landmarks[row]
     np.testing.assert_array_equal(mesh.warp(patch, shape, shape), patch)
@@ -153,18 +153,19 @@ def test_mesh_warp_moves_landmarks_onto_the_target_shape(corpus):
     """Dots drawn at one frame's mouth and jaw points land on another frame's points."""
     from unitsel.render.morph import MESH_LANDMARKS, MorphMesh
 
-    mesh = MorphMesh.build()
+    mesh = MorphMesh.build(corpus.geometry)
     lips = corpus.lips[:, 1]
     closed, open_ = int(np.nanargmin(lips)), int(np.nanargmax(lips))
     source, target = corpus.landmarks[closed], corpus.landmarks[open_]
-    to_pixels = LOWER_FACE.canonical_to_patch
+    geometry = corpus.geometry
+    to_pixels = geometry.canonical_to_patch
     src_px = apply_transform(to_pixels, source)
     dst_px = apply_transform(to_pixels, target)
-    ys, xs = np.mgrid[0:LOWER_FACE.height, 0:LOWER_FACE.width]
+    ys, xs = np.mgrid[0:geometry.height, 0:geometry.width]
 
     def moved(index: int, a: np.ndarray, b: np.ndarray) -> float:
         """Distance (patch pixels) between where a dot at ``a``'s point lands and ``b``'s."""
-        dots = np.zeros(LOWER_FACE.shape, dtype=np.uint8)
+        dots = np.zeros(geometry.shape, dtype=np.uint8)
         centre_a = apply_transform(to_pixels, a)[index]
         cv2.circle(dots, tuple(round(float(v) * 4) for v in centre_a), 4, 255, -1,
                    lineType=cv2.LINE_AA, shift=2)
@@ -178,15 +179,16 @@ def test_mesh_warp_moves_landmarks_onto_the_target_shape(corpus):
     errors += [moved(i, target, source) for i in (48, 51, 54, 57, 8)]
     inner = [moved(i, target, source) for i in (62, 66)]
     assert all(i in MESH_LANDMARKS for i in (5, 8, 11, 48, 51, 54, 57, 62, 66))
-    assert max(errors) < 1.0, errors  # patch pixels (1/40 of the inter-ocular distance)
-    assert max(inner) < 1.5, inner  # the closed mouth squeezes the dot against the other lip
-    assert np.linalg.norm(src_px[66] - dst_px[66]) > 4  # the shapes do differ
+    scale = geometry.pixels_per_unit / 40.0  # tolerances in pixels of a 40 px/unit patch
+    assert max(errors) < 1.0 * scale, errors
+    assert max(inner) < 1.5 * scale, inner  # the closed mouth squeezes the dot against the lip
+    assert np.linalg.norm(src_px[66] - dst_px[66]) > 4 * scale  # the shapes do differ
 
 
 def test_morph_layers_blend_shape_and_images(corpus):
     from unitsel.render.morph import MorphMesh, morph_layers
 
-    mesh = MorphMesh.build()
+    mesh = MorphMesh.build(corpus.geometry)
     rows = np.array([corpus.units[3]["row"], corpus.units[40]["row"]])
     patches, shapes = corpus.patches[rows], corpus.landmarks[rows]
     patch, shape = morph_layers(mesh, patches, shapes, np.array([1.0, 0.0]))
@@ -296,7 +298,7 @@ def test_a_frames_own_patch_goes_back_where_it_came_from(corpus, recording_frame
     the canonical → image placement inverts the corpus's image → canonical cut."""
     from unitsel.render.composite import Compositor
 
-    compositor = Compositor()
+    compositor = Compositor(corpus.geometry)
     for k in (5, 30, 55):
         row = corpus.recordings[0].first_row + k
         frame = recording_frames[k]
@@ -317,7 +319,7 @@ def test_composite_leaves_everything_outside_the_mask_alone(corpus, recording_fr
     row = corpus.recordings[0].first_row + k
     frame = recording_frames[k]
     for blend in ("feather", "poisson"):
-        layers = Compositor(blend=blend).composite(
+        layers = Compositor(corpus.geometry, blend=blend).composite(
             frame, corpus.transforms[row], corpus.patches[source], corpus.landmarks[source],
             corpus.patches[row], corpus.landmarks[row])
         alpha = layers.alpha_full()
@@ -342,7 +344,7 @@ def test_composite_leaves_everything_outside_the_mask_alone(corpus, recording_fr
 def test_colour_match_undoes_a_brightness_change(corpus):
     from unitsel.render.composite import Compositor
 
-    compositor = Compositor()
+    compositor = Compositor(corpus.geometry)
     row = int(corpus.units[30]["row"])
     patch, shape = corpus.patches[row], corpus.landmarks[row]
     darker = np.clip(patch.astype(np.float64) * 0.85 - 6, 0, 255).astype(np.uint8)
@@ -361,11 +363,12 @@ def test_composite_of_a_face_half_outside_the_frame(corpus, recording_frames):
     frame = recording_frames[0]
     # move the face so that its lower half is below the frame's bottom edge
     shifted[1, 2] -= 150 * np.hypot(shifted[0, 0], shifted[1, 0])
-    layers = Compositor().composite(frame, shifted, corpus.patches[row], corpus.landmarks[row])
+    compositor = Compositor(corpus.geometry)
+    layers = compositor.composite(frame, shifted, corpus.patches[row], corpus.landmarks[row])
     assert layers.image.shape == frame.shape
     gone = corpus.transforms[row].astype(np.float64).copy()
     gone[0, 2] += 50.0  # far outside: nothing to paste
-    layers = Compositor().composite(frame, gone, corpus.patches[row], corpus.landmarks[row])
+    layers = compositor.composite(frame, gone, corpus.patches[row], corpus.landmarks[row])
     np.testing.assert_array_equal(layers.image, frame)
 
 
@@ -528,5 +531,5 @@ def test_warp_patch_round_trip_geometry(corpus, recording_frames):
     """The corpus's stored patch is the frame cut with its stored transform (what the
     compositor inverts)."""
     row = corpus.recordings[0].first_row + 20
-    cut = warp_patch(recording_frames[20], corpus.transforms[row])
+    cut = warp_patch(recording_frames[20], corpus.transforms[row], corpus.geometry)
     assert psnr(cut, corpus.patches[row]) > 40

@@ -94,6 +94,29 @@ class Corpus:
         self.image_landmarks = self._load(IMAGE_LANDMARKS_FILE, (68, 2), np.float32)
         self._by_label: dict[str, np.ndarray] | None = None
 
+    @cached_property
+    def geometry(self):
+        """The :class:`~unitsel.face.canonical.PatchGeometry` of the stored patches (the meta's
+        ``patch_geometry``; :data:`~unitsel.face.canonical.LOWER_FACE` for a corpus that stored
+        none). Every user of the patches (renderer, morph mesh, background) takes it from here.
+
+        Raises
+        ------
+        UnitselError
+            When the stored geometry does not describe the stored patch size.
+        """
+        from unitsel.face.canonical import LOWER_FACE, PatchGeometry
+
+        try:
+            geometry = (PatchGeometry.from_dict(self.patch_geometry) if self.patch_geometry
+                        else LOWER_FACE)
+        except (KeyError, TypeError, ValueError):
+            geometry = LOWER_FACE
+        if geometry.shape != tuple(self.patch_shape):
+            raise UnitselError(f"{self.path}: patches of {self.patch_shape} do not match their "
+                               f"stored geometry {geometry.shape}; rebuild the corpus")
+        return geometry
+
     # --- opening ---
 
     @classmethod

@@ -20,17 +20,29 @@ Lips (canonical units)
 
 Patch
     :data:`LOWER_FACE` is the canonical rectangle from just above the nose tip to below the
-    lowest chin, cheek to cheek, sampled at 40 pixels per unit (100 x 74 pixels; GRID's
-    inter-ocular distance is ~45 source pixels, so the patch keeps close to source resolution).
+    lowest chin, cheek to cheek, sampled at 40 pixels per unit (100 x 74 pixels): the default
+    where no corpus is involved, and the geometry of corpora built before the resolution
+    followed the face. A corpus build samples the same rectangle at
+    :func:`pixels_per_unit_for` its recordings' median inter-ocular distance in pixels
+    (:data:`PATCH_OVERSAMPLING` times it, between :data:`MIN_PIXELS_PER_UNIT` and the memory
+    cap :data:`MAX_PIXELS_PER_UNIT`) and stores the geometry in its meta; every user of the
+    corpus's patches (renderer, morph mesh, background, demo) takes it from there.
     Pixel ``(col, row)`` of a patch has its centre at canonical
     ``(left + (col + 0.5) / ppu, top + (row + 0.5) / ppu)``; image pixel centres are at integer
     coordinates (dlib's and OpenCV's convention). The renderer maps a patch into a frame with
     :meth:`PatchGeometry.patch_to_image` of that frame's ``to_canonical``.
+
+Resampling
+    A patch is cut with Lanczos interpolation (:data:`CUT_INTERPOLATION`). A pose warp samples
+    between pixel centres, and bilinear interpolation there is a low-pass filter: on a GRID
+    recording, cutting its own patches bilinearly at 40 pixels per unit and pasting them back
+    kept 0.61 of the mouth's Laplacian variance (relative to the eyes); Lanczos at 1.25x the
+    source resolution keeps all of it (1.00).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import cv2
 import numpy as np
@@ -263,15 +275,56 @@ class PatchGeometry:
         return cls(**{name: float(data[name]) for name in cls.__dataclass_fields__})
 
 
+    def with_pixels_per_unit(self, pixels_per_unit: float) -> PatchGeometry:
+        """The same canonical rectangle sampled at ``pixels_per_unit``."""
+        return replace(self, pixels_per_unit=float(pixels_per_unit))
+
+
 LOWER_FACE = PatchGeometry(left=-1.25, top=0.55, right=1.25, bottom=2.4, pixels_per_unit=40.0)
-"""The corpus-wide lower-face patch geometry (100 x 74 pixels)."""
+"""The default lower-face patch geometry (100 x 74 pixels; module docstring)."""
 
 PATCH_HEIGHT, PATCH_WIDTH = LOWER_FACE.shape
 
+PATCH_OVERSAMPLING = 1.25
+"""Patch pixels per source pixel (per pixel of inter-ocular distance). A patch is resampled
+twice (cut, then pasted into the output frame at another sub-pixel phase); with the patch a
+little finer than the source the second warp is a mild downsampling and keeps the source's
+detail (module docstring, Resampling: 0.87 of the mouth's relative Laplacian variance at 1.0x,
+1.00 at 1.25x on GRID)."""
 
-def patch_geometry() -> dict:
-    """:data:`LOWER_FACE` as a JSON-ready dict (for the corpus meta)."""
-    return LOWER_FACE.to_dict()
+MIN_PIXELS_PER_UNIT = 40.0
+"""Patches are never coarser than :data:`LOWER_FACE`'s 40 pixels per unit."""
+
+MAX_PIXELS_PER_UNIT = 80.0
+"""Memory cap on the patch resolution: at 80 pixels per unit a patch is 200 x 148 pixels, 89 KB
+of RGB plus a 30 KB mask per frame (5.6x the 40-pixel patch); an hour of 25 fps video stores
+10.7 GB of patches (memory-mapped: a synthesis reads only the frames it shows), a 3-minute
+corpus 0.5 GB. A face larger than 64 pixels between the eyes (720p and up) is stored downsampled
+to this; its renders are upscaled from it by up to the face's size over 80."""
+
+
+def pixels_per_unit_for(inter_ocular: float) -> float:
+    """The patch resolution for faces ``inter_ocular`` pixels between the eye centres:
+    :data:`PATCH_OVERSAMPLING` times it, rounded, within
+    [:data:`MIN_PIXELS_PER_UNIT`, :data:`MAX_PIXELS_PER_UNIT`] (:data:`MIN_PIXELS_PER_UNIT`
+    when it is not a positive number)."""
+    if not (inter_ocular > 0 and np.isfinite(inter_ocular)):
+        return MIN_PIXELS_PER_UNIT
+    wanted = float(round(PATCH_OVERSAMPLING * inter_ocular))
+    return float(min(MAX_PIXELS_PER_UNIT, max(MIN_PIXELS_PER_UNIT, wanted)))
+
+
+def source_pixels_per_unit(to_canonical: np.ndarray) -> np.ndarray:
+    """Image pixels per canonical unit (the inter-ocular distance in pixels) of image →
+    canonical similarities ``(..., 2, 3)``: one over their scale."""
+    linear = np.asarray(to_canonical, dtype=np.float64)[..., :2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 1.0 / np.sqrt(np.abs(np.linalg.det(linear)))
+
+
+def patch_geometry(geometry: PatchGeometry = LOWER_FACE) -> dict:
+    """A geometry (default :data:`LOWER_FACE`) as a JSON-ready dict (for the corpus meta)."""
+    return geometry.to_dict()
 
 
 def warp_patch(frame: np.ndarray, to_canonical: np.ndarray,
@@ -288,15 +341,19 @@ def warp_patch(frame: np.ndarray, to_canonical: np.ndarray,
     Returns
     -------
     ndarray, shape (geometry.height, geometry.width, 3), uint8
-        Bilinear warp; pixels that fall outside the frame repeat its border.
+        :data:`CUT_INTERPOLATION` warp; pixels that fall outside the frame repeat its border.
     """
     return warp_to_patch(frame, geometry.image_to_patch(to_canonical), geometry)
+
+
+CUT_INTERPOLATION = cv2.INTER_LANCZOS4
+"""How patches are cut from frames (module docstring, Resampling)."""
 
 
 def warp_to_patch(frame: np.ndarray, image_to_patch: np.ndarray,
                   geometry: PatchGeometry = LOWER_FACE) -> np.ndarray:
     """:func:`warp_patch` given the image → patch matrix (``geometry.image_to_patch``)."""
-    return cv2.warpAffine(frame, image_to_patch, geometry.size, flags=cv2.INTER_LINEAR,
+    return cv2.warpAffine(frame, image_to_patch, geometry.size, flags=CUT_INTERPOLATION,
                           borderMode=cv2.BORDER_REPLICATE)
 
 

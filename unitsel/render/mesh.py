@@ -132,7 +132,8 @@ def piecewise_affine_maps(source: np.ndarray, destination: np.ndarray, triangles
 def piecewise_affine_warp(image: np.ndarray, source: np.ndarray, destination: np.ndarray,
                           triangles: np.ndarray, *, shape: tuple[int, int] | None = None,
                           degenerate: str = "skip", tolerance: float = 1e-9,
-                          border_mode: int = cv2.BORDER_REPLICATE) -> np.ndarray:
+                          border_mode: int = cv2.BORDER_REPLICATE,
+                          interpolation: int = cv2.INTER_LINEAR) -> np.ndarray:
     """``image`` warped so that each source triangle lands on its destination triangle.
 
     Parameters
@@ -148,15 +149,17 @@ def piecewise_affine_warp(image: np.ndarray, source: np.ndarray, destination: np
         As for :func:`triangle_maps`.
     border_mode : int
         How :func:`cv2.remap` samples outside ``image`` (an OpenCV ``BORDER_*`` constant).
+    interpolation : int
+        How it samples between pixels (an OpenCV ``INTER_*`` constant; default bilinear).
 
     Returns
     -------
-    ndarray, same dtype as ``image``: bilinear samples.
+    ndarray, same dtype as ``image``.
     """
     map_x, map_y = piecewise_affine_maps(source, destination, triangles,
                                          image.shape[:2] if shape is None else shape,
                                          degenerate=degenerate, tolerance=tolerance)
-    return cv2.remap(np.ascontiguousarray(image), map_x, map_y, cv2.INTER_LINEAR,
+    return cv2.remap(np.ascontiguousarray(image), map_x, map_y, interpolation,
                      borderMode=border_mode)
 
 

@@ -14,7 +14,9 @@ The warp
     (:mod:`unitsel.render.mesh`): each pixel of the output lies in one triangle of ``D`` (found
     by rasterising ``D``'s triangles into a label image with :func:`cv2.fillConvexPoly`), and
     that triangle's affine map ``D → S`` gives where to sample the input; the samples are taken
-    in one :func:`cv2.remap` (bilinear, border pixels repeated). Triangles that collapse to a
+    in one :func:`cv2.remap` (bicubic, border pixels repeated: bilinear sampling between pixel
+    centres is a low-pass filter that visibly softened the lips at every join). Triangles that
+    collapse to a
     line are not drawn; pixels no triangle covers (the odd one on the hull's edge) map to
     themselves, as the fixed border does.
 
@@ -124,11 +126,12 @@ class MorphMesh:
 
     def warp(self, image: np.ndarray, source: np.ndarray, target: np.ndarray) -> np.ndarray:
         """``image`` (a patch or a mask of this geometry) warped from shape ``source`` to
-        ``target`` (bilinear, border pixels repeated)."""
+        ``target`` (bicubic, border pixels repeated)."""
         return piecewise_affine_warp(image, self.vertices(source), self.vertices(target),
                                      self.triangles, shape=self.geometry.shape,
                                      degenerate="skip", tolerance=FLAT_TOLERANCE,
-                                     border_mode=cv2.BORDER_REPLICATE)
+                                     border_mode=cv2.BORDER_REPLICATE,
+                                     interpolation=cv2.INTER_CUBIC)
 
 
 def blend_shapes(shapes: np.ndarray, weights: np.ndarray) -> np.ndarray:
