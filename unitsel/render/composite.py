@@ -6,7 +6,9 @@ Pose
     (:meth:`unitsel.face.canonical.PatchGeometry.patch_to_image`). Only the patch's footprint (the
     bounding box of its corners in the frame) is warped and blended, so the cost does not grow
     with the frame size. The patch is resampled bicubically (it has been resampled once already,
-    when the corpus cut it; bilinear twice visibly softens the lips), the mask bilinearly.
+    when the corpus cut it with Lanczos at a little above the source's resolution,
+    :mod:`unitsel.face.canonical`; bilinear twice visibly softened the lips), the mask
+    bilinearly.
 
 Mask
     The feathered lower-face mask of :func:`unitsel.face.canonical.lower_face_mask`, bounded by a
