@@ -26,6 +26,7 @@ from corpus_tools.demo_corpus import DEFAULT_SENTENCES, build_demo_corpus, speec
 from unitsel import __version__
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
+from unitsel.face.canonical import PATCH_SAMPLING
 
 
 def cache_dir() -> Path:
@@ -44,7 +45,7 @@ def _settings(language: str) -> dict:
         raise UnitselError(
             f"UNITSEL_DEMO_SENTENCES must be a whole number, got {sentences!r}") from None
     return {"unitsel": __version__, "language": language, "sentences": sentences,
-            "seed": 0, "speech": speech_available()}
+            "seed": 0, "speech": speech_available(), "patches": PATCH_SAMPLING}
 
 
 def _usable(corpus_path: Path, stamp: Path, settings: dict) -> str | None:

@@ -205,6 +205,32 @@ def test_morph_layers_blend_shape_and_images(corpus):
 # --- background --------------------------------------------------------------------------------
 
 
+
+def test_join_dissolve_keeps_the_heavier_runs_detail(corpus):
+    """The fine band of a join comes (almost) from the heavier run: the in-between patch has
+    about its Laplacian variance, where a plain cross-dissolve averages detail away."""
+    from unitsel.render.morph import MorphMesh, morph_layers
+
+    mesh = MorphMesh.build(corpus.geometry)
+    rows = np.array([corpus.units[3]["row"], corpus.units[40]["row"]])
+    patches, shapes = corpus.patches[rows], corpus.landmarks[rows]
+    weights = np.array([0.6, 0.4])
+    patch, shape = morph_layers(mesh, patches, shapes, weights)
+    a, b = (mesh.warp(patches[k], shapes[k], shape).astype(np.float32) for k in range(2))
+    plain = weights[0] * a + weights[1] * b
+
+    def detail(image):
+        grey = cv2.cvtColor(np.asarray(image, dtype=np.float32), cv2.COLOR_RGB2GRAY)
+        return float(cv2.Laplacian(grey, cv2.CV_32F).var())
+
+    assert detail(patch) > 1.2 * detail(plain)
+    assert detail(patch) > 0.8 * detail(a)
+    # the coarse band is still the weighted blend
+    coarse = np.abs(cv2.GaussianBlur(patch.astype(np.float32), (0, 0), 4.0)
+                    - cv2.GaussianBlur(plain, (0, 0), 4.0))
+    assert coarse.mean() < 1.0 and coarse.max() < 8.0
+
+
 def test_ping_pong_plays_forward_and_back():
     from unitsel.render.background import ping_pong
 

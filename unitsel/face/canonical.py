@@ -302,6 +302,9 @@ of RGB plus a 30 KB mask per frame (5.6x the 40-pixel patch); an hour of 25 fps 
 corpus 0.5 GB. A face larger than 64 pixels between the eyes (720p and up) is stored downsampled
 to this; its renders are upscaled from it by up to the face's size over 80."""
 
+PATCH_SAMPLING = "lanczos, 1.25x the inter-ocular distance, 40-80 px per unit"
+"""How corpus builds sample patches now (the demo cache is rebuilt when this changes)."""
+
 
 def pixels_per_unit_for(inter_ocular: float) -> float:
     """The patch resolution for faces ``inter_ocular`` pixels between the eye centres:
