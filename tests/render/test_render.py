@@ -214,7 +214,7 @@ def test_join_dissolve_keeps_the_heavier_runs_detail(corpus):
     mesh = MorphMesh.build(corpus.geometry)
     rows = np.array([corpus.units[3]["row"], corpus.units[40]["row"]])
     patches, shapes = corpus.patches[rows], corpus.landmarks[rows]
-    weights = np.array([0.6, 0.4])
+    weights = np.array([0.75, 0.25])
     patch, shape = morph_layers(mesh, patches, shapes, weights)
     a, b = (mesh.warp(patches[k], shapes[k], shape).astype(np.float32) for k in range(2))
     plain = weights[0] * a + weights[1] * b

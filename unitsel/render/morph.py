@@ -26,11 +26,11 @@ The morph
     (:func:`morph_layers`); the compositor draws the mask of the in-between shape. The dissolve
     is split in two bands: the coarse band (a Gaussian of :data:`DETAIL_SIGMA` canonical units)
     is blended with the weights ``w_R``, the fine detail that remains with the weights
-    ``w_R ** DETAIL_SHARPNESS`` (renormalised), so it comes almost wholly from the heavier run.
+    ``w_R ** DETAIL_SHARPNESS`` (renormalised), so it comes mostly from the heavier run.
     Averaging two textures that never line up exactly averages their detail away: on the demo
     speaker, where ~70 % of the frames lie in a join window, a plain dissolve left the mouth
-    0.55 as sharp (Laplacian variance relative to the eyes) as the recording, the two bands
-    0.69, the heavier run alone 0.73.
+    0.55 as sharp (Laplacian variance relative to the eyes, before encoding) as the recording,
+    the heavier run alone 0.73, the two bands 0.69 with an exponent of 8.
 """
 
 from __future__ import annotations
@@ -53,8 +53,10 @@ BORDER_POINTS_PER_SIDE = 5
 DETAIL_SIGMA = 0.04
 """Scale (canonical units) below which the join dissolve takes detail from the heavier run."""
 
-DETAIL_SHARPNESS = 8.0
-"""Exponent on the run weights for the fine band of the dissolve (module docstring)."""
+DETAIL_SHARPNESS = 3.0
+"""Exponent on the run weights for the fine band of the dissolve (module docstring). At 8 the
+detail switched runs so abruptly that the re-detected mouth jumped faster than the recordings'
+95th percentile at a GRID join (tests/synthesis); 3 keeps the joins as smooth as before."""
 
 FLAT_TOLERANCE = 1e-9
 """Triangles whose destination covers no more area than this are not drawn
