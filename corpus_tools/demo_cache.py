@@ -32,6 +32,7 @@ from corpus_tools.demo_corpus import (
 from unitsel import __version__
 from unitsel.corpus import Corpus
 from unitsel.errors import UnitselError
+from unitsel.face.canonical import PATCH_SAMPLING
 from unitsel.files import user_cache_dir
 
 
@@ -48,7 +49,8 @@ def _settings(language: str) -> dict:
         raise UnitselError(
             f"UNITSEL_DEMO_SENTENCES must be a whole number, got {sentences!r}") from None
     return {"unitsel": __version__, "speaker": SPEAKER_VERSION, "language": language,
-            "sentences": sentences, "seed": 0, "speech": speech_available()}
+            "sentences": sentences, "seed": 0, "speech": speech_available(),
+            "patches": PATCH_SAMPLING}
 
 
 def _usable(corpus_path: Path, stamp: Path, settings: dict) -> str | None:

@@ -14,14 +14,23 @@ The warp
     (:mod:`unitsel.render.mesh`): each pixel of the output lies in one triangle of ``D`` (found
     by rasterising ``D``'s triangles into a label image with :func:`cv2.fillConvexPoly`), and
     that triangle's affine map ``D → S`` gives where to sample the input; the samples are taken
-    in one :func:`cv2.remap` (bilinear, border pixels repeated). Triangles that collapse to a
+    in one :func:`cv2.remap` (bicubic, border pixels repeated: bilinear sampling between pixel
+    centres is a low-pass filter that visibly softened the lips at every join). Triangles that
+    collapse to a
     line are not drawn; pixels no triangle covers (the odd one on the hull's edge) map to
     themselves, as the fixed border does.
 
 The morph
     A frame that blends runs with weights ``w_R`` (:mod:`unitsel.render.timewarp`) gets the shape
-    ``sum_R w_R S_R``; every run's patch is warped to it and they are cross-dissolved with the
-    same weights (:func:`morph_layers`); the compositor draws the mask of the in-between shape.
+    ``sum_R w_R S_R``; every run's patch is warped to it and they are cross-dissolved
+    (:func:`morph_layers`); the compositor draws the mask of the in-between shape. The dissolve
+    is split in two bands: the coarse band (a Gaussian of :data:`DETAIL_SIGMA` canonical units)
+    is blended with the weights ``w_R``, the fine detail that remains with the weights
+    ``w_R ** DETAIL_SHARPNESS`` (renormalised), so it comes mostly from the heavier run.
+    Averaging two textures that never line up exactly averages their detail away: on the demo
+    speaker, where ~70 % of the frames lie in a join window, a plain dissolve left the mouth
+    0.55 as sharp (Laplacian variance relative to the eyes, before encoding) as the recording,
+    the heavier run alone 0.73, the two bands 0.69 with an exponent of 8.
     With a mouth-normalised corpus the shapes blended are the normalised ones and each layer is
     warped from the shape its pixels show (its measured landmarks), in the same single warp.
 """
@@ -42,6 +51,14 @@ MESH_LANDMARKS = (*range(2, 15), *range(31, 36), *range(48, 68))
 
 BORDER_POINTS_PER_SIDE = 5
 """Fixed points along each side of the patch, corners included."""
+
+DETAIL_SIGMA = 0.04
+"""Scale (canonical units) below which the join dissolve takes detail from the heavier run."""
+
+DETAIL_SHARPNESS = 3.0
+"""Exponent on the run weights for the fine band of the dissolve (module docstring). At 8 the
+detail switched runs so abruptly that the re-detected mouth jumped faster than the recordings'
+95th percentile at a GRID join (tests/synthesis); 3 keeps the joins as smooth as before."""
 
 FLAT_TOLERANCE = 1e-9
 """Triangles whose destination covers no more area than this are not drawn
@@ -126,11 +143,12 @@ class MorphMesh:
 
     def warp(self, image: np.ndarray, source: np.ndarray, target: np.ndarray) -> np.ndarray:
         """``image`` (a patch or a mask of this geometry) warped from shape ``source`` to
-        ``target`` (bilinear, border pixels repeated)."""
+        ``target`` (bicubic, border pixels repeated)."""
         return piecewise_affine_warp(image, self.vertices(source), self.vertices(target),
                                      self.triangles, shape=self.geometry.shape,
                                      degenerate="skip", tolerance=FLAT_TOLERANCE,
-                                     border_mode=cv2.BORDER_REPLICATE)
+                                     border_mode=cv2.BORDER_REPLICATE,
+                                     interpolation=cv2.INTER_CUBIC)
 
 
 def blend_shapes(shapes: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -172,19 +190,21 @@ def morph_layers(
     weights = weights / weights.sum()
     target = blend_shapes(shapes, weights)
     sources = shapes if sources is None else sources
-    warped = [mesh.warp(patches[k], sources[k], target) for k in range(len(weights))]
-    if len(warped) == 2:  # the usual join: one OpenCV call
-        patch = cv2.addWeighted(warped[0], weights[0], warped[1], weights[1], 0.0)
-    else:
-        total = np.zeros(patches.shape[1:], dtype=np.float32)
-        for k, image in enumerate(warped):
-            total += np.float32(weights[k]) * image
-        patch = np.clip(total + 0.5, 0, 255).astype(np.uint8)
-    return patch, target
+    detail = weights ** DETAIL_SHARPNESS
+    detail = detail / detail.sum()
+    sigma = DETAIL_SIGMA * mesh.geometry.pixels_per_unit
+    total = np.zeros(patches.shape[1:], dtype=np.float32)
+    for k in range(len(weights)):
+        image = mesh.warp(patches[k], sources[k], target).astype(np.float32)
+        coarse = cv2.GaussianBlur(image, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+        total += np.float32(detail[k]) * image + np.float32(weights[k] - detail[k]) * coarse
+    return np.clip(total + 0.5, 0, 255).astype(np.uint8), target
 
 
 __all__ = [
     "BORDER_POINTS_PER_SIDE",
+    "DETAIL_SHARPNESS",
+    "DETAIL_SIGMA",
     "FLAT_TOLERANCE",
     "MESH_LANDMARKS",
     "MorphMesh",
