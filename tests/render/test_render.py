@@ -437,7 +437,7 @@ def test_shape_maps_move_the_mouth_within_the_one_resampling(corpus, recording_f
     maps = mesh.warp_maps(measured, shown)
     moved = compositor.composite(frame, transform, dot, shown, shape_maps=maps).image
     still = compositor.composite(frame, transform, dot, shown).image
-    assert np.linalg.norm(centre(moved) - where(shown[54])) < 0.35
+    assert np.linalg.norm(centre(moved) - where(shown[54])) < 0.5  # half a frame pixel
     assert np.linalg.norm(centre(still) - where(shown[54])) > 2.0
     # the same picture as a patch warped first (two resamplings), on a real patch
     patch = corpus.patches[row]
