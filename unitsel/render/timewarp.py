@@ -44,7 +44,6 @@ MAX_LAYERS = 4
 """At most this many runs are blended in one frame (more only with runs shorter than a frame
 inside a morph window; the lightest are dropped and the rest renormalised)."""
 
-
 HARD_UNIT = 0.6
 """Hardness from which a unit dictates the mouth (the default bilabials, labiodentals and
 rounded vowels, DESIGN.md §4): a run holding one keeps a frame unblended by the join morph."""
@@ -99,18 +98,18 @@ def join_windows(boundaries: np.ndarray, n_frames: int, morph_frames: float,
     share = np.where(total > 1e-9, ahead / np.where(total > 1e-9, total, 1.0), 0.5)
     before = 2.0 * morph_frames * share
     after = 2.0 * morph_frames - before
-    # every run keeps at least one frame at full weight: the window parts inside run r (after
-    # its own join, before the next one) fit in its length less one frame
+    # the window parts inside run r (after its own join, before the next one) fit in its
+    # length less the frames it keeps
     edges = np.r_[boundaries, float(n_frames)]
     lengths = np.diff(edges)  # run r spans boundaries[r] .. boundaries[r+1]
     kept = np.ones(n_joins + 1) if keep is None else np.asarray(keep, dtype=np.float64)
     for r, length in enumerate(lengths):
-        room = max(0.0, length - kept[r])
+        space = max(0.0, length - kept[r])
         inside_after = after[r - 1] if r > 0 else 0.0
         inside_before = before[r] if r < n_joins else 0.0
         used = inside_after + inside_before
-        if used > room:
-            scale = room / used
+        if used > space:
+            scale = space / used
             if r > 0:
                 after[r - 1] *= scale
             if r < n_joins:
