@@ -164,7 +164,8 @@ class Synthesizer:
     lean_joins : bool
         Share each join's morph window between its two units by their softness, so a hard
         unit (a bilabial closure, a rounded vowel) keeps its frames
-        (:func:`unitsel.render.timewarp.join_windows`); False: symmetric windows.
+        (:func:`unitsel.render.timewarp.join_windows`); False: symmetric windows, each run
+        still keeping one frame unblended.
     """
 
     def __init__(
