@@ -31,6 +31,7 @@ from corpus_tools.demo_corpus import (
 )
 from unitsel import __version__
 from unitsel.corpus import Corpus
+from unitsel.corpus.schema import SCHEMA_VERSION
 from unitsel.errors import UnitselError
 from unitsel.face.canonical import PATCH_SAMPLING
 from unitsel.files import user_cache_dir
@@ -50,7 +51,7 @@ def _settings(language: str) -> dict:
             f"UNITSEL_DEMO_SENTENCES must be a whole number, got {sentences!r}") from None
     return {"unitsel": __version__, "speaker": SPEAKER_VERSION, "language": language,
             "sentences": sentences, "seed": 0, "speech": speech_available(),
-            "patches": PATCH_SAMPLING}
+            "patches": PATCH_SAMPLING, "schema": SCHEMA_VERSION}
 
 
 def _usable(corpus_path: Path, stamp: Path, settings: dict) -> str | None:
@@ -66,7 +67,8 @@ def _usable(corpus_path: Path, stamp: Path, settings: dict) -> str | None:
     try:
         with Corpus.open(corpus_path) as corpus:
             n = len(corpus.frame_table)
-            for array in (corpus.patches, corpus.masks, corpus.landmarks):
+            for array in (corpus.patches, corpus.masks, corpus.landmarks,
+                          corpus.raw_landmarks):
                 if len(array) != n:
                     return "its arrays do not match its index"
             if not len(corpus.units) or not corpus.units["usable"].any():

@@ -98,6 +98,7 @@ BAD_OPTIONS = [
     (["--cues", "-", "--cues", "-", "--cues-format", "rhubarb-tsv"], "--cues-format applies"),
     (["--cues", "a.json", "--cues", "-"], "standard output has no suffix"),
     (["--cues", "-", "--cues", "-"], "can be given once"),
+    (["-o", "-", "--cues", "-", "--cues-format", "rhubarb-tsv"], "both write to standard output"),
 ]
 SYNTH_ONLY = [(["--speaker", "KY25A"], "--speaker chooses tiers of the --alignment"),
               (["--tier", "phones"], "--tier chooses tiers of the --alignment")]

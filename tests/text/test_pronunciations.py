@@ -52,3 +52,13 @@ def test_a_damaged_table_is_rebuilt_and_a_read_only_cache_still_works(cache, mon
     pronunciations.pronunciation_table.cache_clear()
     monkeypatch.setenv("UNITSEL_CACHE_DIR", "/proc/no-such-cache")  # not writable
     assert pronunciations.pronunciation_table().get("bin") == [["B", "IH1", "N"]]
+
+
+def test_a_table_whose_offsets_do_not_fit_is_rebuilt(cache):
+    path = pronunciations.table_path()
+    pronunciations.pronunciation_table()
+    pronunciations.pronunciation_table.cache_clear()
+    data = bytearray(path.read_bytes())
+    path.write_bytes(bytes(data[:len(data) // 2]))  # cut in the middle: the offsets overrun
+    assert pronunciations.pronunciation_table().get("bin") == [["B", "IH1", "N"]]
+    assert path.stat().st_size == len(data)

@@ -103,6 +103,9 @@ def check_cue_arguments(args: argparse.Namespace) -> list[tuple[Exporter, str]]:
     targets = [(get_exporter(fmt) if fmt is not None else exporter_for_path(p), p)
                for p in paths]
     video = getattr(args, "output", None)
+    if video and is_stdout(video) and any(is_stdout(p) for p in paths):
+        raise UnitselError("-o - and --cues - both write to standard output; send one of them "
+                           "to a file")
     for _, path in targets:
         check_output_path(path, "cues")
         if video and not is_stdout(path) and _same_file(path, video):

@@ -20,7 +20,7 @@ from unitsel.cli.cues import (
     write_requested_cues,
 )
 from unitsel.errors import UnitselError
-from unitsel.files import write_stdout
+from unitsel.files import is_stream, write_stdout
 
 #: Most frames each side of a join that ``--morph-frames`` may ask for.
 MAX_MORPH_FRAMES = 50
@@ -217,7 +217,9 @@ def _sound_file(args: argparse.Namespace, result) -> str | None:
         return None
     from unitsel.media.encode import AUDIO_FILE
 
-    return args.output or str(Path(args.frames) / AUDIO_FILE)
+    if args.output:
+        return None if is_stream(args.output) else args.output  # a streamed mp4 has no name
+    return str(Path(args.frames) / AUDIO_FILE)
 
 
 def _alignment_input(synthesizer, args: argparse.Namespace) -> dict:

@@ -90,8 +90,9 @@ class Corpus:
     recordings : list of RecordingInfo
     patches, masks, landmarks, raw_landmarks, image_landmarks : ndarray (memory-mapped)
         Per-frame arrays indexed by frame row: ``landmarks`` are canonical with the mouth
-        normalised (what the search and the shapes of the rendering use), ``raw_landmarks`` the
-        same as measured (the shape the patch pixels show; schema module docstring).
+        normalised (what the search uses; the renderer only with ``normalised_shapes=True``),
+        ``raw_landmarks`` the same as measured (the shape the patch pixels show; schema module
+        docstring).
     mouth_reference : MouthReference or None
         What the recordings' mouth offsets were taken against.
     """

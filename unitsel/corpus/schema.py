@@ -19,10 +19,10 @@ run code.
 Per-recording mouth normalisation (DESIGN.md §4; estimated by ``corpus_tools.normalise``)
     Each recording has a mouth offset, 20 canonical points subtracted from its landmarks 48–67:
     its rest mouth minus the corpus's reference rest mouth. ``landmarks.npy``, the frames' lip
-    columns and the units' lip summaries are the normalised values (what statistics, costs, the
-    guide and the renderer's shapes read); ``raw_landmarks.npy`` and the frames' ``raw_*`` lip
-    columns keep the measured ones (the patch pixels show the raw shape). Only the mouth is
-    offset: the jaw, nose and eyes are as measured.
+    columns and the units' lip summaries are the normalised values (what statistics, costs and
+    the guide read, and the renderer with ``normalised_shapes=True``); ``raw_landmarks.npy``
+    and the frames' ``raw_*`` lip columns keep the measured ones (the patch pixels show the raw
+    shape). Only the mouth is offset: the jaw, nose and eyes are as measured.
 
 Tables of ``index.sqlite`` (:data:`SQL_SCHEMA`):
 ``meta(key, value)``

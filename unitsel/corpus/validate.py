@@ -164,7 +164,7 @@ def verify_corpus(corpus: Corpus) -> list[str]:
                                                        np.arange(len(ids))):
             problems.append(f"recording {r.id} lists {r.n_units} units, the units table has "
                             f"{len(ids)} (positions not 0..{len(ids) - 1})")
-    for name in ("patches", "masks", "landmarks", "image_landmarks"):
+    for name in ("patches", "masks", "landmarks", "raw_landmarks", "image_landmarks"):
         array = getattr(corpus, name)
         try:
             for start in range(0, array.shape[0], CHUNK):

@@ -297,7 +297,7 @@ MIN_PIXELS_PER_UNIT = 40.0
 
 MAX_PIXELS_PER_UNIT = 80.0
 """Memory cap on the patch resolution: at 80 pixels per unit a patch is 200 x 148 pixels, 89 KB
-of RGB plus a 30 KB mask per frame (5.6x the 40-pixel patch); an hour of 25 fps video stores
+of RGB plus a 30 KB mask per frame (4x the 40-pixel patch); an hour of 25 fps video stores
 10.7 GB of patches (memory-mapped: a synthesis reads only the frames it shows), a 3-minute
 corpus 0.5 GB. A face larger than 64 pixels between the eyes (720p and up) is stored downsampled
 to this; its renders are upscaled from it by up to the face's size over 80."""

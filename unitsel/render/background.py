@@ -127,8 +127,9 @@ class BackgroundTrack:
         Things the user should hear about (frames without a face).
     mouth_offset : ndarray, shape (20, 2), optional
         The mouth offset (``unitsel.corpus.schema``) of the corpus recording the stretch comes
-        from; the synthesised mouth is shown with it added to the normalised shapes, so it
-        sits where this face's own mouth sits (:class:`unitsel.render.frames.FrameRenderer`).
+        from; with ``normalised_shapes=True`` the synthesised mouth is shown with it added to
+        the normalised shapes, so it sits where this face's own mouth sits
+        (:class:`unitsel.render.frames.FrameRenderer`).
         None (zero) for a user's photo or video, whose offset is not known.
 
     The private callables fetch stretch frame ``j``'s image and patch (decoded on demand) and

@@ -30,9 +30,11 @@ The morph
     Averaging two textures that never line up exactly averages their detail away: on the demo
     speaker, where ~70 % of the frames lie in a join window, a plain dissolve left the mouth
     0.55 as sharp (Laplacian variance relative to the eyes, before encoding) as the recording,
-    the heavier run alone 0.73, the two bands 0.69 with an exponent of 8.
-    With a mouth-normalised corpus the shapes blended are the normalised ones and each layer is
-    warped from the shape its pixels show (its measured landmarks), in the same single warp.
+    the heavier run alone 0.73, the two bands 0.69 with an exponent of 8 (measured before the
+    exponent became 3: at 8 the re-detected mouth jumped faster than the recordings' 95th
+    percentile at one GRID join). With ``normalised_shapes=True`` (off by default) the shapes
+    blended are the normalised ones and each layer is warped from the shape its pixels show
+    (its measured landmarks), in the same single warp.
 """
 
 from __future__ import annotations

@@ -254,10 +254,10 @@ def time_warp(
         fall = (np.zeros(len(k)) if r == n_runs - 1 else
                 join_ramp(centres[k] - boundaries[r + 1], before[r], after[r]))
         w = rise - fall
-        keep = w > 1e-9
-        if not keep.any():
+        weighs = w > 1e-9
+        if not weighs.any():
             continue
-        k, w = k[keep], w[keep]
+        k, w = k[weighs], w[weighs]
         unit = np.clip(own_unit[k], run_starts[r], run_stops[r] - 1)
         frame = nearest_source_frames(times[k], starts, ends, clips, unit)
         source = clips.rows[unit] + frame
