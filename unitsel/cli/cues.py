@@ -125,11 +125,6 @@ def _same_file(a: str, b: str) -> bool:
     return os.path.realpath(a) == os.path.realpath(b)
 
 
-def cues_to_stdout(args: argparse.Namespace) -> bool:
-    """Whether a ``--cues -`` writes to standard output (then messages go to stderr)."""
-    return any(is_stdout(p) for p in (getattr(args, "cues", None) or []))
-
-
 def write_requested_cues(args: argparse.Namespace, track: MouthTrack, *,
                          sound_file: str | os.PathLike | None = None) -> list[Path]:
     """Write the files asked for by :func:`add_cue_arguments` options.
@@ -157,5 +152,5 @@ def write_requested_cues(args: argparse.Namespace, track: MouthTrack, *,
     return [Path(p) for _, p in targets]
 
 
-__all__ = ["add_cue_arguments", "check_cue_arguments", "cue_options", "cues_to_stdout",
+__all__ = ["add_cue_arguments", "check_cue_arguments", "cue_options",
            "write_requested_cues"]
