@@ -471,9 +471,13 @@ def build_corpus(
     total = len(jobs) + len(failures)
     if result.failures:  # before any video is decoded
         raise BuildError(_in_order(result.failures, jobs), total, output)
+    # the face-size probe reads videos and loads dlib's models: its errors are not the writer's
+    geometry, described = choose_patch_geometry([job.video for job, _ in ready], output, append)
+    log(f"patches: {geometry.width} x {geometry.height} pixels "
+        f"({geometry.pixels_per_unit:g} per inter-ocular distance)")
     try:
         _write(result, ready, jobs, language, output, workers, append, show_progress, log,
-               normalise)
+               (geometry, described), normalise)
     except sqlite3.OperationalError as error:  # "database or disk is full"
         raise UnitselError(f"{output}: writing the corpus failed ({error}); nothing was "
                            "written") from None
@@ -493,16 +497,14 @@ def _in_order(failures: Sequence[BuildFailure], jobs: Sequence[RecordingJob]
 def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
            jobs: Sequence[RecordingJob], language: str, output: Path, workers: int,
            append: bool, show_progress: bool, log: Callable[[str], None],
-           normalise: bool = True) -> None:
-    """Measure and write the ``ready`` jobs, normalise the mouths (unless ``normalise`` is
-    False), compute the statistics and commit; raise :class:`BuildError` (nothing committed)
-    when a recording fails."""
+           patches: tuple[PatchGeometry, dict], normalise: bool = True) -> None:
+    """Measure and write the ``ready`` jobs with the ``patches`` geometry (and its meta
+    description), normalise the mouths (unless ``normalise`` is False), compute the statistics
+    and commit; raise :class:`BuildError` (nothing committed) when a recording fails."""
     from corpus_tools import stats
 
     timings = result.timings
-    geometry, described = choose_patch_geometry([job.video for job, _ in ready], output, append)
-    log(f"patches: {geometry.width} x {geometry.height} pixels "
-        f"({geometry.pixels_per_unit:g} per inter-ocular distance)")
+    geometry, described = patches
     with CorpusWriter(output, language, geometry.shape, described, append=append) as writer:
         result.notes.extend(writer.notes)
         todo = []
