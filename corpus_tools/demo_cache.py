@@ -92,7 +92,7 @@ def ensure_demo_corpus(language: str = "zh", *, rebuild: bool = False,
     if why is None:
         return corpus_path
     print(f"unitsel say: building the {language} demo corpus in {corpus_path} ({why}); "
-          "this happens once and takes about a minute", file=sys.stderr)
+          "this happens once and takes a few minutes", file=sys.stderr)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
