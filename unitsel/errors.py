@@ -9,6 +9,11 @@ from __future__ import annotations
 
 #: Longest culprit (a word, a label, a span of text) quoted whole in a message.
 MAX_QUOTED = 60
+#: Longest line of an error message shown whole (the commands' ``error:`` line, the studio page).
+MAX_LINE = 400
+#: What a user is told when the machine has not the memory their input asks for.
+MEMORY_MESSAGE = ("not enough memory for this input (is a duration, size or count in it far "
+                  "larger than intended?)")
 
 
 def shorten(text: str, limit: int = MAX_QUOTED) -> str:
@@ -20,6 +25,13 @@ def shorten(text: str, limit: int = MAX_QUOTED) -> str:
     keep = max(limit - 24, 8)
     head, tail = keep * 2 // 3, keep // 3
     return f"{text[:head]}…{text[-tail:]} ({len(text)} characters)"
+
+
+def error_text(message: str) -> str:
+    """An error message as shown to a user: every line cut to :data:`MAX_LINE` (:func:`shorten`),
+    so a huge culprit cannot flood a terminal or a page."""
+    lines = str(message).splitlines() or [""]
+    return "\n".join(shorten(line, MAX_LINE) for line in lines)
 
 
 def quote(text: str, limit: int = MAX_QUOTED) -> str:

@@ -26,11 +26,9 @@ import sys
 import traceback
 from collections.abc import Callable
 
-from unitsel.errors import UnitselError, shorten
+from unitsel.errors import MAX_LINE, MEMORY_MESSAGE, UnitselError, error_text
 from unitsel.files import DISK_ERRORS, describe_os_error
 
-#: Longest line of an error message printed whole.
-MAX_LINE = 400
 EXIT_USER_ERROR = 2
 EXIT_BUG = 1
 REPORT_URL = "the unitsel issue tracker"
@@ -57,9 +55,7 @@ def _flush_stdout() -> None:
 
 
 def _print_error(prefix: str, message: str) -> None:
-    lines = str(message).splitlines() or [""]
-    text = "\n".join(shorten(line, MAX_LINE) for line in lines)
-    print(f"{prefix}: error: {text}", file=sys.stderr)
+    print(f"{prefix}: error: {error_text(message)}", file=sys.stderr)
 
 
 def run_command(prog: str, args: argparse.Namespace, run: Callable[[argparse.Namespace], int]
@@ -84,8 +80,7 @@ def run_command(prog: str, args: argparse.Namespace, run: Callable[[argparse.Nam
             _print_error(prefix, describe_os_error(error))
         return EXIT_USER_ERROR
     except MemoryError:
-        _print_error(prefix, "not enough memory for this input (is a duration, size or count "
-                     "in it far larger than intended?)")
+        _print_error(prefix, MEMORY_MESSAGE)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
         print(f"{prefix}: interrupted", file=sys.stderr)

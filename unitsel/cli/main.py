@@ -16,6 +16,7 @@ from pathlib import Path
 
 from unitsel import __version__
 from unitsel.cli.boundary import run_command
+from unitsel.cli.studio import add_studio_command
 from unitsel.cli.synth import add_synth_command, add_tier_arguments, check_tier_arguments
 from unitsel.errors import UnitselError
 from unitsel.files import write_stdout
@@ -218,6 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_units(sub)
     _add_select(sub)
     add_synth_command(sub)
+    add_studio_command(sub)
     _add_plugin_commands(sub)
     return parser
 
