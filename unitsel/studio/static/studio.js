@@ -171,7 +171,7 @@ function drawLips(data, unit) {
   const n = data.n_frames;
   const x = (k) => pad + (k + 0.5) / n * (w - 2 * pad);
   const y = (v) => h - pad - (v - lo) / Math.max(hi - lo, 1e-6) * (h - 2 * pad);
-  ctx.fillStyle = "#f0e6d0";
+  ctx.fillStyle = "rgba(230, 126, 34, 0.55)";
   for (const u of data.selection) {
     if (u.join) ctx.fillRect(x(u.start * data.fps - 0.5) - 1, pad, 2, h - 2 * pad);
   }
