@@ -182,6 +182,34 @@ def test_an_uploaded_alignment_selects_as_unitsel_select_does(studio_server, sma
     assert any(v is not None and v > 0 for v in real["inner_height"])
 
 
+def test_an_uploaded_recording_is_measured_and_plotted_beside_the_synthesis(studio_server):
+    base = studio_server.url
+    # held out: its own video, measured by the studio; its sound is the video's
+    align, video = GRID / "align" / f"{HELD_OUT}.align", GRID / "video" / f"{HELD_OUT}.mpg"
+    status, answer = post_form(base, {}, {"alignment": (align.name, align.read_bytes()),
+                                          "video": (video.name, video.read_bytes())})
+    assert status == 200, answer
+    assert answer["has_audio"]
+    real = answer["lips"]["recording"]
+    assert real["name"] == HELD_OUT and real["source"].startswith("measured")
+    assert len(real["inner_height"]) == answer["n_frames"]
+    assert sum(v is not None for v in real["inner_height"]) >= answer["n_frames"] - 2
+    assert 0.3 < real["correlation"] <= 1  # a selection follows the real mouth
+    # a corpus recording measured by the studio matches the corpus builder's measurement
+    align, video = GRID / "align" / f"{IN_CORPUS}.align", GRID / "video" / f"{IN_CORPUS}.mpg"
+    measured = post_form(base, {}, {"alignment": (align.name, align.read_bytes()),
+                                    "video": (video.name, video.read_bytes())})[1]
+    corpus = post_form(base, {}, {"alignment": (align.name, align.read_bytes())})[1]
+    pairs = [(x, y) for x, y in zip(measured["lips"]["recording"]["inner_height"],
+                                    corpus["lips"]["recording"]["inner_height"], strict=True)
+             if x is not None and y is not None]
+    assert len(pairs) >= measured["n_frames"] - 2
+    import numpy as np
+
+    x, y = np.array(pairs).T
+    assert np.abs(x - y).max() < 1e-3  # the same tracker and measures as corpus-tools build
+
+
 def test_bad_input_answers_400_with_the_command_lines_message(studio_server, small_grid_corpus,
                                                               capsys):
     base = studio_server.url

@@ -37,7 +37,9 @@ MAX_UPLOAD_BYTES = 64 * 1024 * 1024
 MAX_STRIP_FRAMES = 12
 #: The media suffixes an uploaded audio file may have.
 AUDIO_SUFFIXES = (".wav", ".mp3", ".flac", ".ogg", ".m4a", ".aac", ".mp4", ".mkv", ".mov",
-                  ".webm")
+                  ".webm", ".mpg", ".mpeg", ".avi")
+#: The suffixes an uploaded recording (video) may have.
+VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".webm", ".mpg", ".mpeg", ".avi")
 
 _SAFE_NAME = re.compile(r"[^A-Za-z0-9._-]+")
 
@@ -62,6 +64,7 @@ class StudioRequest:
     speech: bool
     alignment: Upload | None = None
     audio: Upload | None = None
+    video: Upload | None = None
 
 
 def _number(fields: dict, name: str, default: float) -> float:
@@ -91,8 +94,11 @@ def _flag(fields: dict, name: str, default: bool) -> bool:
 
 
 def read_request(fields: dict[str, Any], corpus_language: str, *,
-                 alignment: Upload | None = None, audio: Upload | None = None) -> StudioRequest:
-    """The checked request of the JSON (or form) ``fields`` and the uploaded files.
+                 alignment: Upload | None = None, audio: Upload | None = None,
+                 video: Upload | None = None) -> StudioRequest:
+    """The checked request of the JSON (or form) ``fields`` and the uploaded files: an
+    ``alignment``, its ``audio``, and the ``video`` recording it belongs to (whose lip track is
+    measured and plotted beside the synthesis; its sound is used when no audio is given).
 
     Raises
     ------
@@ -113,9 +119,10 @@ def read_request(fields: dict[str, Any], corpus_language: str, *,
         text = None
     if alignment is not None and text is not None:
         raise UnitselError("give either a text or an alignment file, not both")
-    if alignment is None and audio is not None:
-        raise UnitselError("an audio file needs its alignment (a TextGrid, .lab, .json or "
-                           "GRID .align); make one with corpus-tools align")
+    if alignment is None and (audio is not None or video is not None):
+        raise UnitselError(f"{'an audio file' if audio is not None else 'a recording'} needs "
+                           "its alignment (a TextGrid, .lab, .json or GRID .align); make one "
+                           "with corpus-tools align")
     if alignment is None and text is None:
         raise UnitselError("give a text to say (or an alignment file with its audio)")
     if text is not None and len(text) > MAX_TEXT_CHARS:
@@ -133,16 +140,19 @@ def read_request(fields: dict[str, Any], corpus_language: str, *,
         raise UnitselError(f"beta must be 0 or more, got {beta:g}")
     if not rate > 0:
         raise UnitselError(f"rate must be a positive number, got {rate:g}")
-    for upload in (alignment, audio):
+    for upload in (alignment, audio, video):
         if upload is not None and len(upload.data) > MAX_UPLOAD_BYTES:
             raise UnitselError(f"{upload.name}: {len(upload.data)} bytes; the studio takes "
                                f"files of at most {MAX_UPLOAD_BYTES // 2**20} MB")
     if audio is not None and Path(audio.name).suffix.lower() not in AUDIO_SUFFIXES:
         raise UnitselError(f"{audio.name}: not an audio file the studio knows "
                            f"({', '.join(AUDIO_SUFFIXES)})")
+    if video is not None and Path(video.name).suffix.lower() not in VIDEO_SUFFIXES:
+        raise UnitselError(f"{video.name}: not a video file the studio knows "
+                           f"({', '.join(VIDEO_SUFFIXES)})")
     return StudioRequest(text=text, lang=lang, alpha=alpha, beta=beta, rate=rate,
                          speech=_flag(fields, "speech", True), alignment=alignment,
-                         audio=audio)
+                         audio=audio, video=video)
 
 
 @dataclass
@@ -268,10 +278,15 @@ class Studio:
     def _render_into(self, folder: Path, request: StudioRequest,
                      url_of: Callable[[Path], str]) -> dict:
         inputs: dict[str, Any] = {"text": request.text}
+        recording = None
         if request.alignment is not None:
             inputs = {"alignment": _save_upload(folder, request.alignment)}
+            if request.video is not None:
+                recording = _save_upload(folder, request.video)
             if request.audio is not None:
                 inputs["audio"] = _save_upload(folder, request.audio)
+            elif recording is not None:
+                inputs["audio"] = recording
         synthesizer = self.synthesizer
         synthesizer.alpha, synthesizer.beta = request.alpha, request.beta
         result = synthesizer.synthesize(**inputs, lang=request.lang, rate=request.rate,
@@ -292,7 +307,11 @@ class Studio:
                             Path(sound).name, options=CueOptions())
             cues[name] = url_of(path)
         answer = self.answer(result, request)
+        if recording is not None:
+            self.state.stage = "measuring the recording"
+            answer["lips"]["recording"] = measured_track(recording, result.n_frames, result.fps)
         answer.update(video=url_of(video), cues=cues)
+        _add_correlation(answer["lips"])
         return answer
 
     def answer(self, result, request: StudioRequest) -> dict[str, Any]:
@@ -333,7 +352,8 @@ class Studio:
                 frames = np.clip(np.floor(times * recording.fps).astype(int), 0,
                                  recording.n_frames - 1)
                 track = self.corpus.raw_lips[recording.first_row + frames, 1]
-                return {"name": stem, "inner_height": _rounded(track)}
+                return {"name": stem, "source": "the corpus's measured track",
+                        "inner_height": _rounded(track)}
         return None
 
     def close(self) -> None:
@@ -345,6 +365,58 @@ class Studio:
         self.corpus.close()
         if self._own_workdir:
             shutil.rmtree(self.workdir, ignore_errors=True)
+
+
+def measured_track(path: Path, n_frames: int, fps: float) -> dict[str, Any]:
+    """The inner lip height of the recording at ``path``, measured as the corpus builder
+    measures (dlib's 68 landmarks, smoothed, in the canonical frame) and sampled at the
+    ``n_frames`` output frame centres (the recording's frame on screen then); None where the
+    face is lost or the recording has ended.
+
+    Raises
+    ------
+    UnitselError
+        When the file is not a video or no face is found in it.
+    """
+    from unitsel.face.canonical import apply_transform, lip_measurements, to_canonical_transform
+    from unitsel.face.tracker import iter_gray, track_face
+    from unitsel.media.video import iter_frames, probe
+
+    info = probe(path)
+    times: list[float] = []
+
+    def rgb_frames():
+        for t, frame in iter_frames(path):
+            times.append(t)
+            yield frame
+
+    track = track_face(iter_gray(rgb_frames()), info.fps)
+    if track.lost.all():
+        raise UnitselError(f"{path.name}: no face found in the recording")
+    landmarks = track.landmarks.astype(np.float64)
+    inner = lip_measurements(apply_transform(to_canonical_transform(landmarks), landmarks))[:, 1]
+    inner[track.lost] = np.nan
+    centres = (np.arange(n_frames) + 0.5) / fps
+    # the recording's frame on screen at each output frame's centre
+    shown = np.clip(np.searchsorted(np.asarray(times), centres, side="right") - 1, 0,
+                    len(times) - 1)
+    sampled = inner[shown]
+    sampled[centres > times[-1] + 1.0 / info.fps] = np.nan
+    return {"name": path.stem, "source": "measured on the uploaded recording",
+            "inner_height": _rounded(sampled)}
+
+
+def _add_correlation(lips: dict[str, Any]) -> None:
+    """Pearson r of the synthesis and the real track, where both have values."""
+    real = lips.get("recording")
+    if real is None:
+        return
+    a = np.array([np.nan if v is None else v for v in lips["synthesis"]], dtype=float)
+    b = np.array([np.nan if v is None else v for v in real["inner_height"]], dtype=float)
+    both = np.isfinite(a) & np.isfinite(b)
+    r = (float(np.corrcoef(a[both], b[both])[0, 1])
+         if both.sum() > 2 and a[both].std() > 0 and b[both].std() > 0 else None)
+    real["correlation"] = None if r is None else round(r, 4)
 
 
 def _rounded(values: np.ndarray) -> list[float | None]:
@@ -361,4 +433,5 @@ def _save_upload(folder: Path, upload: Upload) -> Path:
 
 
 __all__ = ["AUDIO_SUFFIXES", "MAX_STRIP_FRAMES", "MAX_TEXT_CHARS", "MAX_UPLOAD_BYTES",
-           "RenderState", "Studio", "StudioRequest", "Upload", "read_request"]
+           "VIDEO_SUFFIXES", "RenderState", "Studio", "StudioRequest", "Upload",
+           "measured_track", "read_request"]

@@ -113,7 +113,7 @@ async def _read(request: Request, language: str):
     """The :class:`~unitsel.studio.jobs.StudioRequest` of a JSON body or a multipart form."""
     kind = request.headers.get("content-type", "")
     if kind.startswith("multipart/form-data"):
-        form = await request.form(max_files=2, max_fields=20, max_part_size=MAX_UPLOAD_BYTES)
+        form = await request.form(max_files=3, max_fields=20, max_part_size=MAX_UPLOAD_BYTES)
         fields: dict[str, Any] = {}
         files: dict[str, Upload] = {}
         for key, value in form.multi_items():
@@ -123,7 +123,7 @@ async def _read(request: Request, language: str):
             else:
                 fields[key] = value
         return read_request(fields, language, alignment=files.get("alignment"),
-                            audio=files.get("audio"))
+                            audio=files.get("audio"), video=files.get("video"))
     try:
         fields = await request.json()
     except ValueError:

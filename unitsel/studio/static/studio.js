@@ -51,6 +51,8 @@ function requestBody() {
     form.append("alignment", alignment);
     const audio = $("audio-file").files[0];
     if (audio) form.append("audio", audio);
+    const video = $("video-file").files[0];
+    if (video) form.append("video", video);
     return { body: form };
   }
   return {
@@ -162,8 +164,10 @@ function drawLips(data, unit) {
   ctx.clearRect(0, 0, w, h);
   const tracks = [["synthesis", data.lips.synthesis, "#c0392b"]];
   if (data.lips.recording) {
-    tracks.push([`recording ${data.lips.recording.name}`, data.lips.recording.inner_height,
-                 "#2c3e50"]);
+    const real = data.lips.recording;
+    const r = real.correlation === null || real.correlation === undefined ? "" :
+      `, r = ${real.correlation.toFixed(2)}`;
+    tracks.push([`recording ${real.name} (${real.source}${r})`, real.inner_height, "#2c3e50"]);
   }
   const values = tracks.flatMap(([, v]) => v).filter((x) => x !== null);
   if (!values.length) return;
