@@ -116,13 +116,11 @@ function fmt(x) { return Number(x).toFixed(3); }
 function drawTimeline(data) {
   const timeline = $("timeline");
   timeline.innerHTML = "";
-  const total = data.duration || 1;
   for (const u of data.selection) {
     const cell = document.createElement("button");
     cell.type = "button";
     cell.className = "unit" + (u.join ? " join" : "") + (u.backoff ? " backoff" : "") +
       (u.label === "sil" ? " sil" : "");
-    cell.style.flexGrow = String(Math.max(u.end - u.start, 0.02) / total * 100);
     const source = `${u.recording_name} ${u.source_frames[0]}–${u.source_frames[1]}`;
     const backoff = u.backoff ? `<span class="tag">backoff → ${u.clip_label}</span>` : "";
     cell.innerHTML =
