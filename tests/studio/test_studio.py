@@ -157,7 +157,7 @@ def test_text_answers_an_mp4_and_the_selection_of_unitsel_select(studio_server,
     rhubarb = json.loads(fetch(base + answer["cues"]["rhubarb-json"].lstrip("/"))[2])
     assert rhubarb["metadata"]["duration"] == pytest.approx(answer["duration"], abs=1e-3)
     # the frames of a chosen clip, as a PNG strip
-    status, kind, png = fetch(base + answer["selection"][1]["strip"])
+    status, kind, png = fetch(base + answer["selection"][1]["strip"].lstrip("/"))
     assert status == 200 and kind == "image/png" and png[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -237,7 +237,13 @@ def test_bad_input_answers_400_with_the_command_lines_message(studio_server, sma
     assert status == 404 and "no clip 999999" in json.loads(body)["error"]
     # a malformed upload gets the alignment reader's message, naming the file and line
     status, answer = post_form(base, {}, {"alignment": ("broken.align", b"0 100 bin\nzz\n")})
-    assert status == 400 and answer["error"].startswith("broken.align")
+    assert status == 400 and answer["error"].startswith("broken.align"), answer
+    # an upload named like an output is kept apart from it
+    align = GRID / "align" / f"{HELD_OUT}.align"
+    video = GRID / "video" / f"{HELD_OUT}.mpg"
+    status, answer = post_form(base, {}, {"alignment": (align.name, align.read_bytes()),
+                                          "audio": ("speech.mp4", video.read_bytes())})
+    assert status == 200 and answer["has_audio"], answer
 
 
 def test_concurrent_requests_render_one_at_a_time(studio_server):

@@ -41,6 +41,9 @@ AUDIO_SUFFIXES = (".wav", ".mp3", ".flac", ".ogg", ".m4a", ".aac", ".mp4", ".mkv
 #: The suffixes an uploaded recording (video) may have.
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".webm", ".mpg", ".mpeg", ".avi")
 
+#: The subfolder of an answer's folder that holds its uploads.
+UPLOADS = "uploads"
+
 _SAFE_NAME = re.compile(r"[^A-Za-z0-9._-]+")
 
 
@@ -270,7 +273,8 @@ class Studio:
             return self._render_into(folder, request, url_of)
         except UnitselError as error:  # name an upload as the user knows it, not our copy
             shutil.rmtree(folder, ignore_errors=True)
-            raise UnitselError(str(error).replace(f"{folder}{os.sep}", "")) from None
+            message = str(error).replace(f"{folder / UPLOADS}{os.sep}", "")
+            raise UnitselError(message.replace(f"{folder}{os.sep}", "")) from None
         except BaseException:
             shutil.rmtree(folder, ignore_errors=True)
             raise
@@ -279,12 +283,14 @@ class Studio:
                      url_of: Callable[[Path], str]) -> dict:
         inputs: dict[str, Any] = {"text": request.text}
         recording = None
+        uploads = folder / UPLOADS  # apart from the outputs, whatever the uploads are called
         if request.alignment is not None:
-            inputs = {"alignment": _save_upload(folder, request.alignment)}
+            uploads.mkdir()
+            inputs = {"alignment": _save_upload(uploads, request.alignment)}
             if request.video is not None:
-                recording = _save_upload(folder, request.video)
+                recording = _save_upload(uploads, request.video)
             if request.audio is not None:
-                inputs["audio"] = _save_upload(folder, request.audio)
+                inputs["audio"] = _save_upload(uploads, request.audio)
             elif recording is not None:
                 inputs["audio"] = recording
         synthesizer = self.synthesizer
@@ -326,7 +332,7 @@ class Studio:
             first = int(clip["first_frame"])
             row.update(source_frames=[first, first + int(clip["n_frames"]) - 1],
                        join=row["index"] > 0 and not row["natural_join"],
-                       strip=f"api/clips/{row['clip']}.png")
+                       strip=f"/api/clips/{row['clip']}.png")
             chosen.append(row)
         return {
             "summary": result.summary(),

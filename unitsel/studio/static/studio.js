@@ -151,7 +151,7 @@ function selectUnit(u, cell) {
     `${u.backoff ? `, backoff to ${u.clip_label} (D ${fmt(u.backoff_distance)})` : ""}; ` +
     `cost ${fmt(u.context_cost + u.guide_cost + u.join_cost + u.duration_cost +
                 u.backoff_cost)}`;
-  $("unit-strip").src = "/" + u.strip;
+  $("unit-strip").src = u.strip;
   drawLips(answer, u);
 }
 
