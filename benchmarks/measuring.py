@@ -152,6 +152,49 @@ def mouth_sharpness(frames: Sequence[np.ndarray], landmarks: np.ndarray,
     return metrics.relative_sharpness(frames, landmarks) / reference_sharpness(reference)
 
 
+def source_sharpness(result, frames: Sequence[np.ndarray], landmarks: np.ndarray,
+                     step: int = metrics.SHARPNESS_STEP) -> float:
+    """Mouth sharpness of a unit-selection output against the corpus frames it shows: for
+    every ``step``-th output frame, :func:`benchmarks.metrics.region_sharpness` of the output
+    (its re-detected ``landmarks``) over that of the source frame with the heaviest weight
+    (decoded from its recording, with the builder's landmarks); the median of the ratios.
+
+    The same mouth content on both sides of each ratio, so an open mouth (teeth, dark inner
+    mouth: a large Laplacian variance) against a closed one does not count as sharpness:
+    this is what rendering keeps of the recordings' detail (1 = all of it). NaN for a result
+    without a corpus time-warp (the DVM).
+    """
+    from unitsel.media.video import VideoFrames
+
+    warp = getattr(result, "warp", None)
+    renderer = getattr(result, "renderer", None)
+    corpus = getattr(renderer, "corpus", None)
+    if warp is None or corpus is None:
+        return math.nan
+    table = corpus.frame_table
+    image_landmarks = corpus.image_landmarks
+    videos: dict[int, VideoFrames] = {}
+    ratios = []
+    try:
+        for k in range(0, min(len(frames), len(warp.rows)), step):
+            rows, weights = warp.rows[k], warp.weights[k]
+            if not (rows >= 0).any():
+                continue
+            row = int(rows[np.argmax(np.where(rows >= 0, weights, -np.inf))])
+            recording = corpus.recordings_by_id[int(table["recording"][row])]
+            if recording.id not in videos:
+                videos[recording.id] = VideoFrames(recording.path, n_frames=recording.n_frames)
+            source = videos[recording.id].frame(int(table["frame_index"][row]))
+            ratio = (metrics.region_sharpness(frames[k], landmarks[k])
+                     / metrics.region_sharpness(source, image_landmarks[row]))
+            if math.isfinite(ratio):
+                ratios.append(ratio)
+    finally:
+        for video in videos.values():
+            video.close()
+    return float(np.median(ratios)) if ratios else math.nan
+
+
 def decode(path: Path) -> list[np.ndarray]:
     """Every RGB frame of a video (:func:`unitsel.media.video.iter_frames`)."""
     from unitsel.media.video import iter_frames
@@ -225,6 +268,7 @@ def render_and_measure(result, reference: Reference, work: Path, keep: bool = Fa
     out["planned_height_r"] = metrics.pearson(rendered[:, 1], planned[:, 1])
     out["planned_width_r"] = metrics.pearson(rendered[:, 2], planned[:, 2])
     out["mouth_sharpness"] = mouth_sharpness(decoded, measured.image_landmarks, reference)
+    out["source_sharpness"] = source_sharpness(result, decoded, measured.image_landmarks)
     if not keep:
         return Rendered(out)
     return Rendered(out, decoded, measured.lips, measured.image_landmarks)
@@ -249,6 +293,7 @@ __all__ = [
     "mouth_sharpness",
     "reference_sharpness",
     "render_and_measure",
+    "source_sharpness",
     "tracker_floor",
     "truth_reference",
 ]

@@ -40,10 +40,12 @@ METRICS: dict[str, tuple[str, int, str]] = {
     "planned_height_r": ("r vs planned (height)", 2, "high"),
     "planned_width_r": ("r vs planned (width)", 2, "high"),
     "mouth_sharpness": ("mouth sharpness", 2, "one"),
+    "source_sharpness": ("sharpness vs source frames", 2, "one"),
 }
 RENDERED_COLUMNS = ("height_rmse", "width_rmse", "height_r", "width_r", "planned_height_r",
                     "planned_width_r", "dtw", "lmd", "lmd_px", "lmd_centred", "join_speed",
-                    "joins_fast", "psnr_outside", "face_found", "mouth_sharpness")
+                    "joins_fast", "psnr_outside", "face_found", "mouth_sharpness",
+                    "source_sharpness")
 PLANNED_COLUMNS = ("height_rmse", "width_rmse", "height_r", "width_r", "dtw", "lmd",
                    "lmd_centred", "join_speed")
 PLANNED_METHODS = (*RENDERED_METHODS, "dvm", "dvm_corpus", "floor", "truth_floor")
@@ -321,7 +323,8 @@ def write_readme_section(results: dict, path: Path) -> None:
                   "mouth landmarks re-detected on the rendered mp4, mean ± standard error over "
                   "sentences:", ""]
         columns = ("height_r", "width_r", "planned_height_r", "lmd", "lmd_centred",
-                   "height_rmse", "dtw", "join_speed", "face_found", "mouth_sharpness")
+                   "height_rmse", "dtw", "join_speed", "face_found", "mouth_sharpness",
+                   "source_sharpness")
         lines += method_table(grid, "rendered", (*RENDERED_METHODS, "floor"), columns)
         lines += ["", "Lip tracks only (the DVM renders another face on GRID):", ""]
         lines += method_table(grid, "planned", ("unitsel", "dvm", "dvm_corpus", "floor"),
@@ -335,7 +338,8 @@ def write_readme_section(results: dict, path: Path) -> None:
     if demo:
         lines += ["**Demo speaker (Mandarin)**, rendered output re-detected:", ""]
         lines += method_table(demo, "rendered", ("unitsel", "random", "static", "floor"),
-                              ("lmd", "height_rmse", "height_r", "dtw", "mouth_sharpness"))
+                              ("lmd", "height_rmse", "height_r", "dtw", "mouth_sharpness",
+                               "source_sharpness"))
         if demo.get("articulation"):
             from benchmarks.articulation import articulation_tables
 

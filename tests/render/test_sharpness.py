@@ -117,3 +117,40 @@ def test_patch_resolution_follows_the_face_size_up_to_the_cap(upscaled, small_gr
 def test_720p_render_is_as_sharp_as_the_recording(upscaled, tmp_path):
     corpus_path, video, alignment = upscaled
     assert rendered_sharpness(corpus_path, video, alignment, tmp_path) >= TARGET
+
+
+def test_resampling_compensation_keeps_flat_areas_and_is_off_at_zero():
+    from unitsel.render.composite import SHARPEN_AMOUNT, sharpening_kernel
+
+    kernel = sharpening_kernel(SHARPEN_AMOUNT)
+    assert kernel.shape == (5, 5) and kernel.sum() == pytest.approx(1.0, abs=1e-6)
+    assert kernel[2, 2] > 1 and (np.delete(kernel.ravel(), 12) < 0).all()
+    identity = np.zeros((5, 5), np.float32)
+    identity[2, 2] = 1
+    np.testing.assert_allclose(sharpening_kernel(0.0), identity)
+
+
+def test_grid_render_keeps_the_detail_of_its_source_frames(small_grid_corpus, tmp_path):
+    """Against the corpus frames each output frame shows (the same mouth content,
+    :func:`benchmarks.measuring.source_sharpness`): the resampling compensation gives back what
+    the cut, the warp and the join morph take."""
+    from benchmarks.measuring import measure_reference, render_and_measure
+    from unitsel import Synthesizer
+    from unitsel.render.composite import Compositor
+
+    reference = measure_reference(GRID / "video" / f"{HELD_OUT}.mpg")
+    figures = {}
+    with Corpus.open(small_grid_corpus) as corpus:
+        synthesizer = Synthesizer(corpus)
+        try:
+            result = synthesizer.synthesize(alignment=GRID / "align" / f"{HELD_OUT}.align")
+            figures["compensated"] = render_and_measure(
+                result, reference, tmp_path).metrics["source_sharpness"]
+            synthesizer.compositor = Compositor(corpus.geometry, sharpen=0.0)
+            figures["plain"] = render_and_measure(
+                synthesizer.render(result.utterance, result.selection), reference,
+                tmp_path).metrics["source_sharpness"]
+        finally:
+            synthesizer.close()
+    assert figures["plain"] < figures["compensated"], figures
+    assert 0.9 <= figures["compensated"] <= 1.25, figures

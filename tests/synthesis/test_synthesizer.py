@@ -193,9 +193,11 @@ def test_joins_are_no_faster_than_the_recordings_with_the_morph_only(corpus, syn
         speeds[label] = mouth_speed(canonical[:, 48:68])[result.join_frames]
     hard.close()
     # a join between two short hard units (a closure, a rounded vowel) keeps their frames
-    # unblended and may come out a little faster than the recording's 95th percentile
+    # unblended and may come out a little faster than the recording's 95th percentile (the
+    # fastest join of lrbr4n: 1.10 of it without the compositor's resampling compensation,
+    # 1.18 with it — the re-detection reads the sharper lips a little differently)
     ratio = speeds["morph"] / p95
-    assert (ratio <= 1.0).mean() >= 0.8 and ratio.max() <= 1.15, ratio.round(2)
+    assert (ratio <= 1.0).mean() >= 0.8 and ratio.max() <= 1.2, ratio.round(2)
     assert speeds["cut"].max() > p95, (speeds["cut"] / p95).round(2)
     # (windows shrink beside runs shorter than the window and lean into the softer unit, so
     # the morph slows the joins by a little less than a symmetric window would)

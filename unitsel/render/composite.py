@@ -19,6 +19,17 @@ Shape maps
     normalised shape without a second resampling. The mask is drawn for the shape shown; the
     colour statistics are taken on the patch as it is (the shapes differ by a pixel or less).
 
+Resampling compensation
+    Two resamplings (the corpus's Lanczos cut, this bicubic warp; a third, the mesh warp, at a
+    join) each take a little of the finest detail. The warped patch gets it back with a mild
+    unsharp mask, ``fg + a (fg - G_s * fg)`` with ``a`` = :data:`SHARPEN_AMOUNT` and ``G_s`` a
+    Gaussian of :data:`SHARPEN_SIGMA` image pixels (the scale the warps soften). ``a`` was
+    calibrated on *corpus* recordings resynthesised from their own clips (no joins), where the
+    output should be exactly as sharp as its source frames: Laplacian variance in the mouth
+    box over the source frame's, median over frames (``benchmarks.measuring.source_sharpness``),
+    on three GRID recordings of a fold corpus: 0.88 at ``a = 0``, 0.94 at 0.1, 1.02 at 0.2. The
+    held-out figures it gives are in README's results.
+
 Mask
     The feathered lower-face mask of :func:`unitsel.face.canonical.lower_face_mask`, bounded by a
     jaw line made from both faces (:func:`composite_shape`): along the chin (landmarks 6–10) the
@@ -58,6 +69,10 @@ RING_WIDTH = 0.15
 GAIN_LIMITS = (0.75, 1.33)
 RING_OUTLIERS = 0.2
 """Share of the ring pixels (largest patch/background difference) left out of the statistics."""
+SHARPEN_AMOUNT = 0.17
+"""Gain ``a`` of the resampling compensation (module docstring; 0 turns it off)."""
+SHARPEN_SIGMA = 1.0
+"""Scale of the resampling compensation's blur, in image pixels."""
 MIN_RING_PIXELS = 30
 CHEEK_INSET = 0.1
 """How far (canonical units) the mask's cheek edge stays inside the narrower face."""
@@ -114,6 +129,16 @@ class CompositeLayers:
         return full
 
 
+def sharpening_kernel(amount: float, sigma: float = SHARPEN_SIGMA) -> np.ndarray:
+    """The resampling compensation ``(1 + a) δ - a G_s`` as one 5x5 kernel (float32; the
+    Gaussian cut at ±2 pixels and renormalised; module docstring)."""
+    gauss = cv2.getGaussianKernel(5, sigma).astype(np.float64)
+    blur = gauss @ gauss.T
+    kernel = -amount * blur / blur.sum()
+    kernel[2, 2] += 1.0 + amount
+    return kernel.astype(np.float32)
+
+
 class Compositor:
     """Paste canonical patches into background frames (module docstring).
 
@@ -123,12 +148,18 @@ class Compositor:
     blend : {"feather", "poisson"}
     colour_match : bool
         Match colour and brightness in the ring around the mask.
+    sharpen : float
+        Gain of the resampling compensation (module docstring; 0: none).
     """
 
     def __init__(self, geometry: PatchGeometry = LOWER_FACE, blend: str = "feather",
-                 colour_match: bool = True):
+                 colour_match: bool = True, sharpen: float = SHARPEN_AMOUNT):
         if blend not in BLENDS:
             raise ValueError(f"blend={blend!r}: use one of {', '.join(BLENDS)}")
+        if not sharpen >= 0:
+            raise ValueError(f"sharpen must be 0 or more, got {sharpen!r}")
+        self.sharpen = float(sharpen)
+        self._sharpen_kernel = sharpening_kernel(self.sharpen)
         self.geometry = geometry
         self.blend = blend
         self.colour_match = colour_match
@@ -254,6 +285,8 @@ class Compositor:
                                          borderMode=cv2.BORDER_REPLICATE)
             fg = cv2.remap(source, placed_maps, None, cv2.INTER_CUBIC,
                            borderMode=cv2.BORDER_REPLICATE)
+        if self.sharpen > 0:
+            fg = cv2.filter2D(fg, -1, self._sharpen_kernel, borderType=cv2.BORDER_REPLICATE)
         alpha8 = cv2.warpAffine(mask, local, size, flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                 borderMode=cv2.BORDER_CONSTANT,
                                 borderValue=0)
@@ -285,5 +318,5 @@ class Compositor:
         return True
 
 
-__all__ = ["BLENDS", "CHEEK_INSET", "GAIN_LIMITS", "RING_WIDTH", "CompositeLayers", "Compositor",
-           "composite_shape"]
+__all__ = ["BLENDS", "CHEEK_INSET", "GAIN_LIMITS", "RING_WIDTH", "SHARPEN_AMOUNT", "SHARPEN_SIGMA",
+           "CompositeLayers", "Compositor", "composite_shape", "sharpening_kernel"]
