@@ -6,6 +6,24 @@ the parser), :mod:`~corpus_tools.cli.align`, :mod:`~corpus_tools.cli.design`,
 :mod:`~corpus_tools.cli.demo`, :mod:`~corpus_tools.cli.say`.
 """
 
-from corpus_tools.cli.main import build_parser, main
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+def build_parser():
+    """The ``corpus-tools`` parser (:func:`corpus_tools.cli.main.build_parser`)."""
+    from corpus_tools.cli.main import build_parser as build
+
+    return build()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``corpus-tools`` (:func:`corpus_tools.cli.main.main`); imported on call, so that
+    ``unitsel``, which loads :mod:`corpus_tools.cli.say` from this package, does not pay for
+    the corpus-tools parser."""
+    from corpus_tools.cli.main import main as run
+
+    return run(argv)
 
 __all__ = ["build_parser", "main"]

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 
-from corpus_tools.demo_cache import ensure_demo_corpus
 from unitsel.cli.cues import add_cue_arguments
 from unitsel.cli.synth import (
     add_search_weights,
@@ -63,6 +62,8 @@ def run_say(args: argparse.Namespace) -> int:
     from unitsel.text import text_to_utterance
 
     text_to_utterance(args.text, args.lang)
+    from corpus_tools.demo_cache import ensure_demo_corpus  # lazy: it loads the corpus builder
+
     corpus_path = ensure_demo_corpus(args.lang, rebuild=args.rebuild, quiet=args.quiet)
     return synthesize_from_corpus(corpus_path, args, "say")
 

@@ -25,6 +25,10 @@ from unitsel.files import is_stream, write_stdout
 #: Most frames each side of a join that ``--morph-frames`` may ask for.
 MAX_MORPH_FRAMES = 50
 
+#: ``--blend``'s choices: :data:`unitsel.render.composite.BLENDS`, spelt out so that building
+#: the parser does not load OpenCV (a test checks they agree).
+BLEND_CHOICES = ("feather", "poisson")
+
 
 def add_search_weights(parser: argparse.ArgumentParser) -> None:
     """Add the search's ``--alpha`` and ``--beta`` (DESIGN.md §4) to a subcommand."""
@@ -57,7 +61,6 @@ def check_tier_arguments(args: argparse.Namespace) -> None:
 
 def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``unitsel synth`` to the ``unitsel`` subcommands; returns its parser."""
-    from unitsel.render.composite import BLENDS
     p = subparsers.add_parser(
         "synth",
         help="make a video of the corpus speaker saying TEXT or an aligned recording",
@@ -93,7 +96,7 @@ def add_synth_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("--morph-frames", type=int, default=2, metavar="N",
                    help="frames each side of a join over which the mouth is morphed "
                    "(default 2; 0 = hard cuts)")
-    p.add_argument("--blend", choices=BLENDS, default="feather",
+    p.add_argument("--blend", choices=BLEND_CHOICES, default="feather",
                    help="how the lower face is blended in (default feather)")
     p.add_argument("--background", metavar="FILE",
                    help="photo or video of the speaker to composite onto (default: a still "
@@ -243,6 +246,7 @@ def _progress(total: int, quiet: bool):
                 dynamic_ncols=True, disable=None, leave=False)
 
 
-__all__ = ["add_search_weights", "add_synth_command", "add_tier_arguments", "check_synth_args",
+__all__ = ["BLEND_CHOICES", "MAX_MORPH_FRAMES", "add_search_weights", "add_synth_command",
+           "add_tier_arguments", "check_synth_args",
            "check_tier_arguments", "run",
            "synthesize_and_save", "synthesize_from_corpus"]

@@ -24,7 +24,6 @@ and times as in :mod:`unitsel.export.rhubarb_json`; shapes from
 from __future__ import annotations
 
 import os
-from xml.sax.saxutils import escape, quoteattr
 
 from unitsel.export.base import Exporter
 from unitsel.export.options import CueOptions
@@ -40,6 +39,9 @@ class RhubarbXmlExporter(Exporter):
 
     def to_text(self, track: MouthTrack, *, sound_file: str | os.PathLike | None = None,
                 options: CueOptions | None = None) -> str:
+        # lazy: xml.sax.saxutils imports urllib, http and email (~0.1 s for every command)
+        from xml.sax.saxutils import escape, quoteattr
+
         cues = rhubarb_cues(track, options)
         lines = [
             '<?xml version="1.0" encoding="utf-8"?>',

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
 
-import cv2
 import numpy as np
 
 # Mean dlib 68-point shape of a frontal face in the canonical frame (module docstring): the mean
@@ -349,13 +348,16 @@ def warp_patch(frame: np.ndarray, to_canonical: np.ndarray,
     return warp_to_patch(frame, geometry.image_to_patch(to_canonical), geometry)
 
 
-CUT_INTERPOLATION = cv2.INTER_LANCZOS4
-"""How patches are cut from frames (module docstring, Resampling)."""
+CUT_INTERPOLATION = 4
+"""How patches are cut from frames (module docstring, Resampling): ``cv2.INTER_LANCZOS4``
+(the value, so that importing this module does not load OpenCV)."""
 
 
 def warp_to_patch(frame: np.ndarray, image_to_patch: np.ndarray,
                   geometry: PatchGeometry = LOWER_FACE) -> np.ndarray:
     """:func:`warp_patch` given the image → patch matrix (``geometry.image_to_patch``)."""
+    import cv2
+
     return cv2.warpAffine(frame, image_to_patch, geometry.size, flags=CUT_INTERPOLATION,
                           borderMode=cv2.BORDER_REPLICATE)
 
@@ -395,6 +397,8 @@ def lower_face_mask(canonical: np.ndarray, geometry: PatchGeometry = LOWER_FACE)
 
 def lower_face_masks(canonical: np.ndarray, geometry: PatchGeometry = LOWER_FACE) -> np.ndarray:
     """:func:`lower_face_mask` of every frame: ``(F, 68, 2)`` → ``(F, H, W)`` uint8."""
+    import cv2
+
     polygons = apply_transform(geometry.canonical_to_patch, mask_polygon(canonical, geometry))
     known = np.isfinite(polygons).all(axis=(1, 2))
     vertices = np.zeros(polygons.shape, dtype=np.int32)

@@ -68,6 +68,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import sys
 import unicodedata
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -243,7 +244,17 @@ def _jieba():
     """jieba, loaded once and quiet (its dictionary takes ~0.5 s to load on first use)."""
     import logging
 
-    import jieba
+    # jieba finds its dictionary through pkg_resources when that imports (~0.3 s, setuptools'
+    # whole working set) and through its own folder otherwise: the same file, so the import
+    # is made to fail while jieba loads.
+    blocked = "pkg_resources" not in sys.modules
+    if blocked:
+        sys.modules["pkg_resources"] = None  # type: ignore[assignment]
+    try:
+        import jieba
+    finally:
+        if blocked:
+            del sys.modules["pkg_resources"]
 
     jieba.setLogLevel(logging.WARNING)
     return jieba
