@@ -16,7 +16,8 @@ PACKAGES = ("unitsel", "corpus_tools", "benchmarks")
 
 #: The rooms of unitsel from the bottom up: a room imports only rooms below it (or itself).
 LAYERS = ("errors", "files", "lazy", "text", "alignment", "speech", "media", "face", "export",
-          "corpus", "select", "render", "synthesis", "parametric", "synthesizer", "cli")
+          "corpus", "select", "render", "synthesis", "parametric", "synthesizer", "batch",
+          "cli")
 MAX_LINES = 700
 
 

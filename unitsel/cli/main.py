@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from unitsel import __version__
+from unitsel.cli.batch import add_batch_command
 from unitsel.cli.boundary import run_command
 from unitsel.cli.synth import add_synth_command, add_tier_arguments, check_tier_arguments
 from unitsel.errors import UnitselError
@@ -218,6 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_units(sub)
     _add_select(sub)
     add_synth_command(sub)
+    add_batch_command(sub)
     _add_plugin_commands(sub)
     return parser
 

@@ -1,0 +1,66 @@
+"""``unitsel batch --dask`` / ``--scheduler ADDRESS``: the jobs mapped to Dask workers.
+
+Dask ``distributed`` is an optional dependency (``pip install 'unitsel[dask]'``). Without a
+scheduler address a ``LocalCluster`` of ``workers`` processes (one thread each) runs on this
+machine; with one, the jobs go to that cluster's workers, which must see the corpus and the
+output folder at the same paths (shared storage) and have unitsel installed. Each worker
+process opens the corpus once (:func:`unitsel.batch.runner.worker_synthesizer`) and keeps it for
+the jobs it is given.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+
+from unitsel.batch.jobs import Job
+from unitsel.batch.runner import BatchSettings, JobOutcome, render_job
+from unitsel.errors import UnitselError
+
+
+def check_distributed():
+    """The ``distributed`` module, or a ``UnitselError`` saying how to install it."""
+    try:
+        import distributed
+    except ImportError:
+        raise UnitselError("--dask and --scheduler need Dask distributed: pip install "
+                           "'unitsel[dask]'") from None
+    return distributed
+
+
+def run_on_dask(jobs: Sequence[Job], settings: BatchSettings, workers: int,
+                scheduler: str | None, record: Callable[[JobOutcome], None]) -> None:
+    """Run ``jobs`` on a Dask cluster, calling ``record`` with each outcome as it arrives."""
+    distributed = check_distributed()
+    cluster = None
+    try:
+        if scheduler is None:
+            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                               processes=True, dashboard_address=None,
+                                               silence_logs=logging.WARNING)
+            client = distributed.Client(cluster)
+        else:
+            try:
+                client = distributed.Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as error:
+                raise UnitselError(f"--scheduler {scheduler}: cannot reach the Dask "
+                                   f"scheduler ({error})") from None
+        with client:
+            futures = {client.submit(render_job, job, settings, pure=False,
+                                     key=f"unitsel-batch-{job.name}-{job.line}"): job
+                       for job in jobs}
+            for future in distributed.as_completed(futures):
+                job = futures[future]
+                try:
+                    record(future.result())
+                except Exception as error:  # a worker died with the job (KilledWorker) etc.
+                    record(JobOutcome(job.name, job.line, "crashed", reason=(
+                        f"{settings.jobs_file}:{job.line}: the Dask worker running it failed "
+                        f"({type(error).__name__}: {error}); run the batch again to retry "
+                        "it")))
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+__all__ = ["check_distributed", "run_on_dask"]
