@@ -43,7 +43,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.spatial import Delaunay
 
 from unitsel.face.canonical import LOWER_FACE, MEAN_SHAPE, PatchGeometry, apply_transform
 from unitsel.render.mesh import piecewise_affine_maps, piecewise_affine_warp
@@ -83,6 +82,50 @@ def border_points(geometry: PatchGeometry = LOWER_FACE) -> np.ndarray:
     return np.concatenate([top, bottom, left, right])
 
 
+def delaunay_triangles(vertices: np.ndarray) -> np.ndarray:
+    """SciPy's (Qhull's) Delaunay triangles of ``vertices`` (N, 2), shape (T, 3) int64.
+
+    The mesh of a geometry is the same in every process, so it is kept in the user cache
+    (``mesh/SHA.npy``, keyed by the vertices' bytes and SciPy's version): a command then need
+    not import ``scipy.spatial`` (0.3-1 s). A cache that cannot be read or written is
+    ignored."""
+    import hashlib
+    import importlib.metadata
+
+    from unitsel.files import user_cache_dir, write_atomically
+
+    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+    try:
+        scipy_version = importlib.metadata.version("scipy")
+    except importlib.metadata.PackageNotFoundError:
+        scipy_version = "?"
+    key = hashlib.sha1(vertices.tobytes() + str(vertices.shape).encode()
+                       + scipy_version.encode()).hexdigest()
+    path = user_cache_dir() / "mesh" / f"{key}.npy"
+    try:
+        triangles = np.load(path, allow_pickle=False)
+        if (triangles.ndim == 2 and triangles.shape[1] == 3 and triangles.dtype == np.int64
+                and len(triangles) and triangles.min() >= 0 and
+                triangles.max() < len(vertices)):
+            return triangles
+    except (OSError, ValueError):
+        pass
+    from scipy.spatial import Delaunay
+
+    triangles = Delaunay(vertices).simplices.astype(np.int64)
+
+    def save(tmp) -> None:
+        with open(tmp, "wb") as file:
+            np.save(file, triangles)
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomically(path, save)
+    except OSError:
+        pass
+    return triangles
+
+
 @dataclass(frozen=True, eq=False)
 class MorphMesh:
     """The triangulated lower-face mesh of one patch geometry (module docstring).
@@ -108,7 +151,7 @@ class MorphMesh:
         """Triangulate :data:`MEAN_SHAPE`'s mesh landmarks and the border (module docstring)."""
         border = border_points(geometry)
         vertices = np.concatenate([cls._landmark_pixels(geometry, MEAN_SHAPE), border])
-        triangles = Delaunay(vertices).simplices.astype(np.int64)
+        triangles = delaunay_triangles(vertices)
         # consistent (counter-clockwise in pixel coordinates) orientation
         a, b, c = (vertices[triangles[:, i]] for i in range(3))
         cross = ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])

@@ -67,7 +67,7 @@ from unitsel.select.costs import (
 from unitsel.select.guide import DEFAULT_TAU, GuideTrack, TrajectoryGuide
 from unitsel.select.hardness import Hardness, corpus_hardness
 from unitsel.select.selection import Run, SelectedUnit, Selection
-from unitsel.select.viterbi import Lattice, LatticeColumn, SearchResult, viterbi
+from unitsel.select.viterbi import Lattice, LatticeColumn, SearchResult, search
 from unitsel.text.inventory import get_language
 from unitsel.text.utterance import Utterance
 
@@ -283,7 +283,7 @@ class SelectionLattice:
     ) -> Selection:
         """The best clip sequence through this lattice (see :func:`select_units`)."""
         weights = CostWeights(alpha, gamma, backoff_weight, beta)
-        result = viterbi(self.lattice, self.ranges, weights, prune_to=prune_to)
+        result = search(self.lattice, self.ranges, weights, prune_to=prune_to)
         return _selection(self, result)
 
     def evaluate(

@@ -20,17 +20,21 @@ the lower index.)
 
 Weights (alpha, gamma, w_b) are applied by the search, not stored in the lattice, so one lattice
 serves a whole alpha sweep.
+
+The compiled kernel lives in :mod:`unitsel.select.viterbi_kernel` (numba is imported with it);
+:func:`search`, which the selection uses, runs a small lattice in numpy in a process that has
+not loaded the kernel, so a one-sentence command does not pay for numba.
 """
 
 from __future__ import annotations
 
 import math
 import operator
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from unitsel.select.costs import (
@@ -276,57 +280,6 @@ class SearchResult:
 # --- the compiled search ---------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
-def _join_step(accumulated_prev, h_last, w_last, recording_prev, position_prev, h_first, w_first,
-               recording, position, inverse_height_span, inverse_width_span, join_weight,
-               accumulated, backpointer):
-    """Best predecessor of every candidate of one column (arrays are per-column views)."""
-    for j in range(h_first.shape[0]):
-        accumulated[j] = np.inf
-        backpointer[j] = 0
-    # Predecessors in ascending order with a strict "<": the lowest index wins ties.
-    for i in range(accumulated_prev.shape[0]):
-        best_i, h_i, w_i = accumulated_prev[i], h_last[i], w_last[i]
-        recording_i, next_position = recording_prev[i], position_prev[i] + 1
-        for j in range(h_first.shape[0]):
-            # DESIGN.md §4: SD = |Ha - Hb|/(max H - min H) + |Wa - Wb|/(max W - min W).
-            shape = (abs(h_i - h_first[j]) * inverse_height_span
-                     + abs(w_i - w_first[j]) * inverse_width_span)
-            if recording[j] == recording_i and position[j] == next_position:
-                shape = 0.0  # consecutive clips of one recording join for free
-            cost = best_i + join_weight * shape
-            # Branch-free update: unconditional stores let LLVM vectorise the j loop.
-            better = cost < accumulated[j]
-            accumulated[j] = cost if better else accumulated[j]
-            backpointer[j] = i if better else backpointer[j]
-
-
-@numba.njit(cache=True)
-def _viterbi_kernel(offsets, target, h_first, w_first, h_last, w_last, recording, position,
-                    inverse_height_span, inverse_width_span, join_weight):
-    n_columns = offsets.shape[0] - 1
-    accumulated = np.empty(target.shape[0])  # best cost of a path ending at each candidate
-    backpointer = np.zeros(target.shape[0], dtype=np.int64)  # its predecessor in its column
-    accumulated[offsets[0]:offsets[1]] = target[offsets[0]:offsets[1]]
-    for n in range(1, n_columns):
-        p, c = slice(offsets[n - 1], offsets[n]), slice(offsets[n], offsets[n + 1])
-        _join_step(accumulated[p], h_last[p], w_last[p], recording[p], position[p],
-                   h_first[c], w_first[c], recording[c], position[c],
-                   inverse_height_span, inverse_width_span, join_weight,
-                   accumulated[c], backpointer[c])
-        accumulated[c] += target[c]
-    last = accumulated[offsets[n_columns - 1]:offsets[n_columns]]
-    end = 0
-    for j in range(1, last.shape[0]):  # strict "<": the lowest index wins ties
-        if last[j] < last[end]:
-            end = j
-    choice = np.empty(n_columns, dtype=np.int64)
-    choice[n_columns - 1] = end
-    for n in range(n_columns - 1, 0, -1):
-        choice[n - 1] = backpointer[offsets[n] + choice[n]]
-    return choice, last[end]
-
-
 def _search_arrays(lattice: Lattice, weights: CostWeights, ranges: ShapeRanges):
     return (lattice.offsets, lattice.target_costs(weights), lattice.h_first, lattice.w_first,
             lattice.h_last, lattice.w_last, lattice.recording, lattice.position,
@@ -393,7 +346,9 @@ def _search(lattice, ranges, weights, prune_to, method) -> SearchResult:
         searched = lattice.subset(kept)
     arrays = _search_arrays(searched, weights, ranges)
     if method == "numba":
-        choice, total = _viterbi_kernel(*arrays)
+        from unitsel.select.viterbi_kernel import viterbi_kernel
+
+        choice, total = viterbi_kernel(*arrays)
         total = float(total)
     else:
         choice, total = _viterbi_numpy_arrays(*arrays)
@@ -477,6 +432,39 @@ def viterbi_numpy(
     return _search(lattice, ranges, weights, prune_to, "numpy")
 
 
+#: Below this many candidate pairs (sum of K_n K_{n+1}) :func:`search` runs the numpy search
+#: unless the compiled kernel is already loaded in this process: importing numba and loading
+#: the cached kernel costs 0.5-1 s of a command's start, while the numpy search of a GRID
+#: sentence (44 candidates a unit) takes ~2 ms and of 20 x 300 candidates ~0.1 s.
+COMPILED_FROM_PAIRS = 2_000_000
+
+
+def candidate_pairs(lattice: Lattice) -> int:
+    """sum K_n K_{n+1}: the transitions the search weighs."""
+    sizes = np.asarray(lattice.sizes, dtype=np.int64)
+    return int((sizes[:-1] * sizes[1:]).sum()) if len(sizes) > 1 else 0
+
+
+def kernel_loaded() -> bool:
+    """Whether this process has loaded the compiled kernel (:func:`warm_up` loads it)."""
+    return "unitsel.select.viterbi_kernel" in sys.modules
+
+
+def search(
+    lattice: Lattice,
+    ranges: ShapeRanges,
+    weights: CostWeights | None = None,
+    *,
+    prune_to: int | None = None,
+) -> SearchResult:
+    """:func:`viterbi` or :func:`viterbi_numpy`, whichever is quicker here (same path, ties
+    included): the compiled kernel once it is loaded or for lattices of
+    :data:`COMPILED_FROM_PAIRS` pairs and more, numpy for a small lattice in a fresh process."""
+    method = ("numba" if kernel_loaded() or candidate_pairs(lattice) >= COMPILED_FROM_PAIRS
+              else "numpy")
+    return _search(lattice, ranges, weights, prune_to, method)
+
+
 def warm_up() -> float:
     """Compile (or load from numba's cache) the search kernel; returns the seconds it took."""
     start = time.perf_counter()
@@ -487,10 +475,14 @@ def warm_up() -> float:
 
 
 __all__ = [
+    "COMPILED_FROM_PAIRS",
     "NUMPY_BLOCK_ELEMENTS",
     "Lattice",
     "LatticeColumn",
     "SearchResult",
+    "candidate_pairs",
+    "kernel_loaded",
+    "search",
     "viterbi",
     "viterbi_numpy",
     "warm_up",
