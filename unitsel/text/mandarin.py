@@ -5,7 +5,8 @@ Two kinds of input, told apart by what the text contains:
 **Hanzi** (any character pypinyin can read). Numbers written in digits are first replaced by their
 Chinese readings (:mod:`unitsel.text.numbers_zh`: 2026年 → 二零二六年, 3.5 → 三点五, 50% →
 百分之五十). Each run of Hanzi is cut into words with jieba (its dictionary
-words only, ``HMM=False``, so unknown stretches fall apart into characters deterministically)
+words only, ``HMM=False``, so unknown stretches fall apart into characters deterministically;
+:mod:`unitsel.text.segmenter` does jieba's cut over a prebuilt table of its dictionary)
 and each word converted by pypinyin (``Style.TONE3``, neutral tone 5,
 its phrase dictionary resolving polyphones: 银行行长 yin2 hang2 hang2 zhang3, 重庆 chong2 qing4).
 pypinyin's own ``tone_sandhi`` is not used; its phrase dictionary sometimes bakes a changed 一/不
@@ -66,9 +67,7 @@ other character (emoji, kana, other scripts, unknown symbols).
 
 from __future__ import annotations
 
-import functools
 import itertools
-import sys
 import unicodedata
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -78,6 +77,7 @@ from pypinyin.constants import PINYIN_DICT
 from pypinyin.contrib.tone_convert import to_tone3
 
 from unitsel.errors import TextError
+from unitsel.text import segmenter
 from unitsel.text.durations import PAUSES, PlannedUnit
 from unitsel.text.inventory import SIL
 from unitsel.text.numbers_zh import read_number_at, starts_number
@@ -239,31 +239,10 @@ def _hanzi_syllables(hanzi: str, position: int) -> list[Syllable]:
             for n, (ch, r) in enumerate(zip(hanzi, readings, strict=True))]
 
 
-@functools.cache
-def _jieba():
-    """jieba, loaded once and quiet (its dictionary takes ~0.5 s to load on first use)."""
-    import logging
-
-    # jieba finds its dictionary through pkg_resources when that imports (~0.3 s, setuptools'
-    # whole working set) and through its own folder otherwise: the same file, so the import
-    # is made to fail while jieba loads.
-    blocked = "pkg_resources" not in sys.modules
-    if blocked:
-        sys.modules["pkg_resources"] = None  # type: ignore[assignment]
-    try:
-        import jieba
-    finally:
-        if blocked:
-            del sys.modules["pkg_resources"]
-
-    jieba.setLogLevel(logging.WARNING)
-    return jieba
-
-
 def _hanzi_words(run: str, position: int) -> list[_Word]:
     words = []
     offset = position
-    for piece in _jieba().cut(run, HMM=False):
+    for piece in segmenter.cut(run):  # jieba's words, from the prebuilt table
         syllables = _hanzi_syllables(piece, offset)
         words.append(_Word(piece, offset, syllables, [False] * len(syllables), "hanzi"))
         offset += len(piece)
