@@ -469,14 +469,44 @@ class ConfusionTrees:
 
 
 def default_trees(language: str) -> ConfusionTrees:
-    """Confusion trees from the static viseme classes (module docstring, DESIGN.md §3–4)."""
+    """Confusion trees from the static viseme classes (module docstring, DESIGN.md §3–4).
+
+    They depend only on the inventory's default features, so once clustered they are kept in
+    the user cache (``trees/default-LANG-SHA.json``, keyed by the features and SciPy's
+    version) and read back from there: a selection that backs off then need not import
+    ``scipy.cluster`` (0.3-1 s). A cache that cannot be read or written is ignored."""
+    import hashlib
+    import importlib.metadata
+
+    from unitsel.files import user_cache_dir, write_atomically
+
     inventory = get_language(language)
     features = default_features(language)
-    trees = {
-        name: ConfusionTree.from_features(name, {u: features[u] for u in inventory.labels(name)})
-        for name in inventory.trees
-    }
-    return ConfusionTrees(inventory.code, trees, source="default")
+    groups = {name: {u: np.asarray(features[u], dtype=np.float64).tolist()
+                     for u in inventory.labels(name)} for name in inventory.trees}
+    try:
+        scipy_version = importlib.metadata.version("scipy")
+    except importlib.metadata.PackageNotFoundError:
+        scipy_version = "?"
+    key = hashlib.sha1(json.dumps([inventory.code, groups, FORMAT_VERSION, scipy_version]
+                                  ).encode()).hexdigest()[:20]
+    path = user_cache_dir() / "trees" / f"default-{inventory.code}-{key}.json"
+    try:
+        cached = ConfusionTrees.from_dict(json.loads(path.read_text(encoding="utf-8")))
+        if cached.source == "default" and set(cached.trees) == set(groups):
+            return cached
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    trees = ConfusionTrees(inventory.code, {
+        name: ConfusionTree.from_features(name, group) for name, group in groups.items()
+    }, source="default")
+    text = trees.to_json()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomically(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    except OSError:
+        pass
+    return trees
 
 
 # --- corpus trees ---------------------------------------------------------------------------
