@@ -20,6 +20,7 @@ Resuming
 
 from __future__ import annotations
 
+import atexit
 import os
 import sys
 import threading
@@ -86,8 +87,10 @@ _LOCAL = threading.local()
 def worker_synthesizer(settings: BatchSettings):
     """This process's (and thread's) :class:`~unitsel.synthesizer.Synthesizer` of the
     settings' corpus, opened on first use and kept."""
-    cache: dict = getattr(_LOCAL, "synthesizers", None) or {}
-    _LOCAL.synthesizers = cache
+    cache: dict = getattr(_LOCAL, "synthesizers", None)
+    if cache is None:
+        cache = _LOCAL.synthesizers = {}
+        atexit.register(close_synthesizers, cache)
     key = (settings.corpus, settings.alpha, settings.beta)
     if key not in cache:
         from unitsel.corpus import Corpus
@@ -96,6 +99,17 @@ def worker_synthesizer(settings: BatchSettings):
         cache[key] = Synthesizer(Corpus.open(settings.corpus), alpha=settings.alpha,
                                  beta=settings.beta)
     return cache[key]
+
+
+def close_synthesizers(cache: dict | None = None) -> None:
+    """Close the kept synthesisers (their background decoders) and corpora: at the end of a
+    batch in this process, and at the exit of a worker (before the interpreter tears the
+    modules down, which would leave FFmpeg's log hook to complain)."""
+    cache = getattr(_LOCAL, "synthesizers", None) if cache is None else cache
+    while cache:
+        _, synthesizer = cache.popitem()
+        synthesizer.close()
+        synthesizer.corpus.close()
 
 
 def output_path(job: Job, settings: BatchSettings) -> Path:
@@ -139,6 +153,7 @@ def _watch_parent(parent: int) -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
+    _LOCAL.synthesizers = None  # never a synthesiser (an open decoder) forked from the parent
 
     def watch() -> None:
         while True:
@@ -188,8 +203,11 @@ def run_batch(jobs: Sequence[Job], settings: BatchSettings, *, workers: int = 1,
         elif engine != "local":
             raise UnitselError(f"unknown engine {engine!r}: use local or dask")
         elif workers == 1 or len(todo) == 1:
-            for job in todo:
-                record(render_job(job, settings))
+            try:
+                for job in todo:
+                    record(render_job(job, settings))
+            finally:
+                close_synthesizers()
         else:
             _run_local_pool(todo, settings, workers, record)
     return [outcomes[job.name] for job in jobs]
@@ -302,6 +320,6 @@ def print_progress_bar(total: int, quiet: bool):
     return bar, update
 
 
-__all__ = ["SUCCESS", "BatchSettings", "JobOutcome", "exit_status", "invalid_outcomes",
-           "output_path", "print_progress_bar", "render_job", "run_batch", "summary_table",
-           "worker_synthesizer"]
+__all__ = ["SUCCESS", "BatchSettings", "JobOutcome", "close_synthesizers", "exit_status",
+           "invalid_outcomes", "output_path", "print_progress_bar", "render_job", "run_batch",
+           "summary_table", "worker_synthesizer"]
