@@ -130,6 +130,28 @@ def _row(row, figure: str, measured: dict, floor: dict, floor_label: str, target
                target, higher_is_better=False)
 
 
+#: Per mode of ``python -m benchmarks``: runs of each command, whether ``say`` is timed, batch
+#: jobs (held-out sentences), and whether ``batch --dask`` is timed.
+MODES = {"tiny": {"repeat": 1, "say": False, "jobs": 2, "dask": False},
+         "quick": {"repeat": 3, "say": True, "jobs": 6, "dask": False},
+         "full": {"repeat": 5, "say": True, "jobs": 12, "dask": True}}
+
+
+def startup_speed(mode: str, corpus: Path, held_out: Sequence[str], data: Path,
+                  log: Callable[[str], None]) -> tuple[list[dict], dict]:
+    """The whole-process figures of this module and of :mod:`benchmarks.bench_batch` for a
+    mode of ``python -m benchmarks`` (the speed suite's corpus and held-out sentences)."""
+    from benchmarks.bench_batch import batch_speed
+
+    size = MODES[mode]
+    with tempfile.TemporaryDirectory(prefix="unitsel_startup_") as tmp:
+        rows, raw = cli_speed(corpus, data, size["repeat"], Path(tmp), size["say"], log,
+                              sentence=held_out[0])
+        batch_rows, batch_raw = batch_speed(corpus, list(held_out)[:size["jobs"]], data,
+                                            Path(tmp), 2, size["dask"], log)
+    return rows + batch_rows, {"cli": raw, "batch": batch_raw}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--clips", type=int, default=20, help="GRID recordings in the corpus")

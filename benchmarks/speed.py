@@ -20,6 +20,10 @@ rendering (``bench_render.render_rates``, ``bench_render.real_time_factor``)
 memory and cold start (``bench_render.run_child``, ``bench_render.long_job``)
     peak resident memory of a long synthesis in a fresh process next to a 3 s one (memory must
     not grow with the length), and the first synthesis of a fresh process.
+start-up and batch (``bench_cli.startup_speed``)
+    whole-process ``unitsel units``, ``synth`` and ``say`` next to the interpreter's start and
+    the plain transcode of the same clip, and ``unitsel batch --workers 2`` next to twice one
+    warm synthesiser (``bench_batch``).
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks import bench_floor, bench_index, bench_render, bench_search
+from benchmarks import bench_cli, bench_floor, bench_index, bench_render, bench_search
 
 Log = Callable[[str], None]
 
@@ -230,8 +234,10 @@ def run_speed(mode: str, corpus_path: Path, corpus_recordings: Sequence[str],
     search_rows, search_raw = search_speed(
         size, corpus_path, [data / "align" / f"{n}.align" for n in held_out], seed, log)
     render_rows, render_raw = render_speed(size, corpus_path, held_out, data, log)
-    return {"rows": index_rows + search_rows + render_rows,
-            "raw": {"index": index_raw, "search": search_raw, "render": render_raw},
+    startup_rows, startup_raw = bench_cli.startup_speed(mode, corpus_path, held_out, data, log)
+    return {"rows": index_rows + search_rows + render_rows + startup_rows,
+            "raw": {"index": index_raw, "search": search_raw, "render": render_raw,
+                    "startup": startup_raw},
             "seconds": time.perf_counter() - clock}
 
 
