@@ -11,7 +11,9 @@ rate** is seconds of video made per second by one warm :class:`~unitsel.synthesi
 in this process (after one warm-up job): synthesis and save of each job, one after another.
 The **batch throughput** is seconds of video per wall-clock second of the whole command,
 ``unitsel batch JOBS -c CORPUS -o OUTDIR --workers N`` in a fresh process (start-up, corpus
-opened in every worker, the summary written), into an empty OUTDIR. The target is
+opened in every worker, the summary written), into an empty OUTDIR; and the same over the jobs'
+own span (first job's start to last job's end, from the summary), which leaves out the
+process's start as the warm rate does. The target is
 throughput ≥ 0.8 x N x the single rate; ``--dask`` also times ``--dask`` (a LocalCluster of N
 workers: the cluster's start is part of its time).
 """
@@ -56,12 +58,13 @@ def single_rate(corpus: Path, names: Sequence[str], data: Path, folder: Path) ->
                 return result.duration
 
             make(names[0], folder / "warm.mp4")
-            clock = time.perf_counter()
+            clock, cpu = time.perf_counter(), time.process_time()
             video = sum(make(name, folder / f"single-{name}.mp4") for name in names)
-            seconds = time.perf_counter() - clock
+            seconds, cpu = time.perf_counter() - clock, time.process_time() - cpu
         finally:
             synthesizer.close()
-    return {"video_seconds": video, "seconds": seconds, "rate": video / seconds}
+    return {"video_seconds": video, "seconds": seconds, "rate": video / seconds,
+            "cores": cpu / seconds}
 
 
 def batch_rate(corpus: Path, jobs: Path, workers: int, folder: Path, *extra: str) -> dict:
@@ -75,9 +78,13 @@ def batch_rate(corpus: Path, jobs: Path, workers: int, folder: Path, *extra: str
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed:\n{done.stdout}\n{done.stderr}")
     summary = json.loads((out / "batch-summary.json").read_text(encoding="utf-8"))
-    video = sum(j["duration"] for j in summary["jobs"] if j["status"] == "done")
+    done = [j for j in summary["jobs"] if j["status"] == "done"]
+    video = sum(j["duration"] for j in done)
+    # the jobs' own span: from the first job's start to the last one's end (no process start)
+    span = max(j["finished"] for j in done) - min(j["started"] for j in done)
     return {"video_seconds": video, "seconds": seconds, "rate": video / seconds,
-            "workers": workers, "engine": "dask" if extra else "local"}
+            "span_seconds": span, "span_rate": video / span, "workers": workers,
+            "engine": "dask" if extra else "local"}
 
 
 def batch_speed(corpus: Path, names: Sequence[str], data: Path, folder: Path,
@@ -93,9 +100,12 @@ def batch_speed(corpus: Path, names: Sequence[str], data: Path, folder: Path,
     local = batch_rate(corpus, jobs, workers, folder)
     floor = workers * single["rate"]
     label = f"{workers} x one warm process"
-    rows = [row("batch", "one warm synthesiser, in process", single["rate"], "x real time"),
+    rows = [row("batch", f"one warm synthesiser, in process ({single['cores']:.1f} cores busy)",
+                single["rate"], "x real time"),
             row("batch", f"unitsel batch, {len(names)} jobs, --workers {workers}, whole "
-                "process", local["rate"], "x real time", floor, label, f"≥ {TARGET:g}")]
+                "process", local["rate"], "x real time", floor, label, f"≥ {TARGET:g}"),
+            row("batch", "the same, first job's start to last job's end",
+                local["span_rate"], "x real time", floor, label, f"≥ {TARGET:g}")]
     raw = {"single": single, "local": local, "jobs": len(names)}
     if dask:
         log(f"batch: unitsel batch --dask --workers {workers}")

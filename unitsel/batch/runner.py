@@ -67,6 +67,8 @@ class JobOutcome:
     reason: str = ""
     clips: list[int] = field(default_factory=list)
     worker: str = ""
+    started: float | None = None  # wall-clock time (time.time()) the job began and ended
+    finished: float | None = None
 
     @property
     def real_time_factor(self) -> float | None:
@@ -123,7 +125,7 @@ def render_job(job: Job, settings: BatchSettings) -> JobOutcome:
     worker = f"{os.uname().nodename}:{os.getpid()}"
     if out.exists():
         return JobOutcome(job.name, job.line, "skipped", worker=worker)
-    clock = time.perf_counter()
+    clock, started = time.perf_counter(), time.time()
     try:
         synthesizer = worker_synthesizer(settings)
         synthesizer.alpha = settings.alpha if job.alpha is None else job.alpha
@@ -134,17 +136,19 @@ def render_job(job: Job, settings: BatchSettings) -> JobOutcome:
     except UnitselError as error:
         return JobOutcome(job.name, job.line, "failed",
                           seconds=time.perf_counter() - clock,
-                          reason=f"{settings.jobs_file}:{job.line}: {error}", worker=worker)
+                          reason=f"{settings.jobs_file}:{job.line}: {error}", worker=worker,
+                          started=started, finished=time.time())
     except Exception as error:  # a bug of unitsel: the job fails, the batch goes on
         return JobOutcome(job.name, job.line, "error", seconds=time.perf_counter() - clock,
                           reason=f"{settings.jobs_file}:{job.line}: unitsel bug: "
                           f"{type(error).__name__}: {error}\n{traceback.format_exc()}",
-                          worker=worker)
+                          worker=worker, started=started, finished=time.time())
     selection = result.selection
     return JobOutcome(job.name, job.line, "done", seconds=time.perf_counter() - clock,
                       duration=result.duration, joins=int(selection.n_joins),
                       backoffs=len(selection.backoffs),
-                      clips=[int(c) for c in selection.clips], worker=worker)
+                      clips=[int(c) for c in selection.clips], worker=worker,
+                      started=started, finished=time.time())
 
 
 def _watch_parent(parent: int) -> None:
