@@ -11,6 +11,7 @@ the jobs it is given.
 from __future__ import annotations
 
 import logging
+import uuid
 from collections.abc import Callable, Sequence
 
 from unitsel.batch.jobs import Job
@@ -46,8 +47,9 @@ def run_on_dask(jobs: Sequence[Job], settings: BatchSettings, workers: int,
                 raise UnitselError(f"--scheduler {scheduler}: cannot reach the Dask "
                                    f"scheduler ({error})") from None
         with client:
+            batch = uuid.uuid4().hex[:12]  # keys unique to this batch on a shared scheduler
             futures = {client.submit(render_job, job, settings, pure=False,
-                                     key=f"unitsel-batch-{job.name}-{job.line}"): job
+                                     key=f"unitsel-batch-{batch}-{job.line}-{job.name}"): job
                        for job in jobs}
             for future in distributed.as_completed(futures):
                 job = futures[future]
