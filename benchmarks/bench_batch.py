@@ -13,15 +13,18 @@ The **batch throughput** is seconds of video per wall-clock second of the whole 
 ``unitsel batch JOBS -c CORPUS -o OUTDIR --workers N`` in a fresh process (start-up, corpus
 opened in every worker, the summary written), into an empty OUTDIR; and the same over the jobs'
 own span (first job's start to last job's end, from the summary), which leaves out the
-process's start as the warm rate does. The target is
-throughput ≥ 0.8 x N x the single rate; ``--dask`` also times ``--dask`` (a LocalCluster of N
-workers: the cluster's start is part of its time).
+process's start as the warm rate does. On a shared machine the wall-clock rates depend on what
+else runs, so the CPU seconds per second of video of the batch (all its processes) are given
+next to one warm synthesiser's: how much the batch's processes cost beyond the work itself.
+The target is throughput ≥ 0.8 x N x the single rate; ``--dask`` also times ``--dask`` (a
+LocalCluster of N workers: the cluster's start is part of its time).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import resource
 import subprocess
 import sys
 import tempfile
@@ -64,7 +67,7 @@ def single_rate(corpus: Path, names: Sequence[str], data: Path, folder: Path) ->
         finally:
             synthesizer.close()
     return {"video_seconds": video, "seconds": seconds, "rate": video / seconds,
-            "cores": cpu / seconds}
+            "cores": cpu / seconds, "cpu_per_video_second": cpu / video}
 
 
 def batch_rate(corpus: Path, jobs: Path, workers: int, folder: Path, *extra: str) -> dict:
@@ -72,9 +75,12 @@ def batch_rate(corpus: Path, jobs: Path, workers: int, folder: Path, *extra: str
     out = folder / f"batch-{workers}{''.join(extra).replace('-', '')}"
     command = [sys.executable, "-m", "unitsel", "batch", str(jobs), "-c", str(corpus), "-o",
                str(out), "--workers", str(workers), "--quiet", *extra]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     clock = time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True)
     seconds = time.perf_counter() - clock
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed:\n{done.stdout}\n{done.stderr}")
     summary = json.loads((out / "batch-summary.json").read_text(encoding="utf-8"))
@@ -84,6 +90,7 @@ def batch_rate(corpus: Path, jobs: Path, workers: int, folder: Path, *extra: str
     span = max(j["finished"] for j in done) - min(j["started"] for j in done)
     return {"video_seconds": video, "seconds": seconds, "rate": video / seconds,
             "span_seconds": span, "span_rate": video / span, "workers": workers,
+            "cpu_per_video_second": cpu / video,
             "engine": "dask" if extra else "local"}
 
 
@@ -105,7 +112,11 @@ def batch_speed(corpus: Path, names: Sequence[str], data: Path, folder: Path,
             row("batch", f"unitsel batch, {len(names)} jobs, --workers {workers}, whole "
                 "process", local["rate"], "x real time", floor, label, f"≥ {TARGET:g}"),
             row("batch", "the same, first job's start to last job's end",
-                local["span_rate"], "x real time", floor, label, f"≥ {TARGET:g}")]
+                local["span_rate"], "x real time", floor, label, f"≥ {TARGET:g}"),
+            row("batch", f"CPU per second of video, unitsel batch --workers {workers} (whole "
+                "process, all workers)", local["cpu_per_video_second"], "CPU s",
+                single["cpu_per_video_second"], "one warm synthesiser", "≈ 1 (+ start-up)",
+                higher_is_better=False)]
     raw = {"single": single, "local": local, "jobs": len(names)}
     if dask:
         log(f"batch: unitsel batch --dask --workers {workers}")

@@ -2,7 +2,7 @@
 
 Where the jobs run (:func:`run_batch`)
     ``workers=1``: in this process. ``workers=N``: N local processes (forked after the heavy
-    modules are imported and the search kernel is compiled, so each starts in milliseconds),
+    modules are imported, so each starts in milliseconds),
     each opening the corpus once and keeping its :class:`~unitsel.synthesizer.Synthesizer`
     (the background is tracked once per process). ``engine="dask"``: the jobs are mapped to
     the workers of a Dask ``distributed`` cluster (a ``LocalCluster`` of N processes, or the
@@ -218,12 +218,11 @@ def run_batch(jobs: Sequence[Job], settings: BatchSettings, *, workers: int = 1,
 
 
 def _prepare_fork() -> None:
-    """Import the synthesis and compile the search kernel once, before the workers fork, so
-    each inherits them instead of paying for them (about a second each)."""
+    """Import the synthesis once, before the workers fork, so each inherits it instead of
+    importing it (about a second each). The compiled search is not loaded: small lattices are
+    searched in numpy (:func:`unitsel.select.viterbi.search`), and a worker that meets a large
+    one loads the kernel from numba's cache itself."""
     import unitsel.synthesizer  # noqa: F401
-    from unitsel.select.viterbi import warm_up
-
-    warm_up()
 
 
 def _run_local_pool(jobs: Sequence[Job], settings: BatchSettings, workers: int,
