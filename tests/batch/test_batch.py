@@ -169,3 +169,32 @@ def test_dask_local_cluster_gives_the_local_selections(small_grid_corpus, tmp_pa
             assert len({o.worker for o in outcomes}) >= 1
     assert runs["dask"] == runs["local"]
     assert all(len(clips) > 5 for clips, _, _ in runs["local"].values())
+
+
+def test_a_dead_worker_loses_only_its_jobs_in_flight(small_grid_corpus, tmp_path):
+    jobs = _write_jsonl(tmp_path / "jobs.jsonl", [_pair(n) for n in HELD_OUT])
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "unitsel", "batch", str(jobs), "-c",
+               str(small_grid_corpus), "-o", str(out), "--workers", "2", "--quiet"]
+    batch = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    deadline = time.monotonic() + 180
+    killed = None
+    while time.monotonic() < deadline and batch.poll() is None and killed is None:
+        workers = _children(batch.pid)
+        if workers and list(out.glob(".*.part")):
+            killed = workers[0]
+            os.kill(killed, signal.SIGKILL)
+        time.sleep(0.05)
+    assert killed is not None, "no worker seen rendering"
+    stdout, stderr = batch.communicate(timeout=300)
+    assert batch.returncode == 1, stderr  # a job's worker died
+    summary = _summary(out)
+    crashed = [n for n, j in summary.items() if j["status"] == "crashed"]
+    assert 1 <= len(crashed) <= 2, summary  # only the jobs in flight
+    assert all("a worker process died" in summary[n]["reason"] for n in crashed)
+    assert {j["status"] for n, j in summary.items() if n not in crashed} == {"done"}
+    assert "crashed" in stdout
+    rerun = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    assert {_summary(out)[n]["status"] for n in crashed} == {"done"}
