@@ -179,7 +179,8 @@ def test_tiny_run_speed_figures_come_with_their_floors(tiny_run):
     results = json.loads((tiny_run / "results.json").read_text(encoding="utf-8"))
     rows = {row["figure"]: row for row in results["speed"]["rows"]}
     measured = [r for r in rows.values() if r["floor"] is not None]
-    assert {r["suite"] for r in measured} >= {"index", "search", "render", "memory"}
+    assert {r["suite"] for r in measured} >= {"index", "search", "render", "memory", "cli",
+                                              "batch"}
     for r in measured:
         assert r["value"] > 0 and r["floor"] > 0
         assert r["ratio"] == pytest.approx(r["value"] / r["floor"])
