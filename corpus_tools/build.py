@@ -13,7 +13,14 @@ A recording that fails
     fails the build (:class:`BuildError`): every recording is still read (alignments first,
     before any video is decoded; then measured), so the error lists all that failed, but no
     corpus is written under the final name and an existing corpus there stays as it was.
-    One failure gives one line naming the recording and the reason.
+    One failure gives one line naming the recording and the reason. With ``keep_going`` the
+    others are indexed and the failures listed in :attr:`BuildResult.failures`; a build that
+    indexed nothing still raises.
+
+An alignment longer than the video
+    by up to :data:`~unitsel.synthesis.inputs.AUDIO_TOLERANCE` (an audio track outlasting its
+    video by AAC priming and padding, and so the built-in aligner's output) is clipped to the
+    video with a note (:func:`check_alignment_fits`); by more, the recording fails.
 
 Workers
     die with the build: each watches its parent's PID and exits when the parent is gone (even
@@ -168,16 +175,40 @@ def video_end(track: RecordingTrack) -> float:
     return float(track.times[-1]) + 1.0 / float(track.fps)
 
 
-def check_alignment_fits(utterance: Utterance, track: RecordingTrack, alignment: Path) -> None:
-    """Raise ``AlignmentError`` when the alignment runs more than one frame past the video."""
+def check_alignment_fits(utterance: Utterance, track: RecordingTrack, alignment: Path
+                         ) -> tuple[Utterance, str | None]:
+    """The alignment fitted to the video, and a note when it was clipped.
+
+    An alignment may run past the end of the video by one frame as it is; by up to
+    :data:`~unitsel.synthesis.inputs.AUDIO_TOLERANCE` (the synthesiser's tolerance between
+    audio and video: an audio track longer than its video by AAC priming and padding) it is
+    clipped to the video, with a note; further, ``AlignmentError``.
+    """
+    from unitsel.synthesis.inputs import AUDIO_TOLERANCE
+
     end = video_end(track)
     frame = 1.0 / float(track.fps)
-    if utterance.end > end + frame + 1e-6:
+    if utterance.end <= end + frame + 1e-6:
+        return utterance, None
+    if utterance.end > end + max(frame, AUDIO_TOLERANCE) + 1e-6:
         raise AlignmentError(
             f"the alignment ends at {utterance.end:.3f} s but the video {track.path} ends at "
-            f"{end:.3f} s ({track.n_frames} frames at {track.fps:g} fps), more than one frame "
-            "earlier; is this the alignment of another recording?",
+            f"{end:.3f} s ({track.n_frames} frames at {track.fps:g} fps), more than "
+            f"{AUDIO_TOLERANCE:g} s earlier; is this the alignment of another recording?",
             path=str(alignment))
+    return clip_alignment(utterance, end), (
+        f"{track.path}: the alignment ends {utterance.end - end:.3f} s after the video (at "
+        f"{utterance.end:.3f} s, the video at {end:.3f} s); clipped to the video")
+
+
+def clip_alignment(utterance: Utterance, end: float) -> Utterance:
+    """``utterance`` cut at ``end`` s: units that start there or later are dropped (all but
+    the first, so one unit is left), the others and the words end by ``end``."""
+    kept = [u for k, u in enumerate(utterance.units) if k == 0 or u.start < end]
+    units = tuple(replace(u, start=min(u.start, end), end=min(u.end, end)) for u in kept)
+    words = tuple(replace(w, start=min(w.start, end), end=min(w.end, end))
+                  for w in utterance.words)
+    return replace(utterance, units=units, words=words)
 
 
 def unit_clips(utterance: Utterance, track: RecordingTrack) -> list[UnitClip]:
@@ -408,6 +439,7 @@ def build_corpus(
     log: Callable[[str], None] | None = None,
     failures: Sequence[BuildFailure] = (),
     normalise: bool = True,
+    keep_going: bool = False,
 ) -> BuildResult:
     """Index ``jobs`` into the corpus directory ``output``.
 
@@ -429,17 +461,20 @@ def build_corpus(
         Remove each recording's mouth offset (``corpus_tools.normalise``); ``False`` stores
         the measured values as the normalised ones too (zero offsets, for comparisons). With
         ``append`` the existing corpus's reference is kept.
+    keep_going : bool
+        Index the recordings that can be, and list the others in the result's ``failures``.
 
     Returns
     -------
     BuildResult
-        Counts (``failures`` is empty: a build with a failure raises).
+        Counts, and the recordings that failed (empty unless ``keep_going``).
 
     Raises
     ------
     BuildError
-        When any recording could not be indexed (the message names each and why); nothing is
-        written and an existing corpus at ``output`` is left as it was.
+        When any recording could not be indexed (the message names each and why), or with
+        ``keep_going`` when none could; nothing is written and an existing corpus at
+        ``output`` is left as it was.
     UnitselError
         When the output cannot be written (permissions, a full disk, a file-size limit).
     """
@@ -469,7 +504,7 @@ def build_corpus(
         except (KeyError, ValueError) as error:  # a reader's label check without its own error
             result.failures.append(BuildFailure(job.name, f"{job.alignment}: {error}"))
     total = len(jobs) + len(failures)
-    if result.failures:  # before any video is decoded
+    if result.failures and (not keep_going or not ready):  # before any video is decoded
         raise BuildError(_in_order(result.failures, jobs), total, output)
     # the face-size probe reads videos and loads dlib's models: its errors are not the writer's
     geometry, described = choose_patch_geometry([job.video for job, _ in ready], output, append)
@@ -477,7 +512,7 @@ def build_corpus(
         f"({geometry.pixels_per_unit:g} per inter-ocular distance)")
     try:
         _write(result, ready, jobs, language, output, workers, append, show_progress, log,
-               (geometry, described), normalise)
+               (geometry, described), normalise, keep_going, total)
     except sqlite3.OperationalError as error:  # "database or disk is full"
         raise UnitselError(f"{output}: writing the corpus failed ({error}); nothing was "
                            "written") from None
@@ -497,10 +532,12 @@ def _in_order(failures: Sequence[BuildFailure], jobs: Sequence[RecordingJob]
 def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
            jobs: Sequence[RecordingJob], language: str, output: Path, workers: int,
            append: bool, show_progress: bool, log: Callable[[str], None],
-           patches: tuple[PatchGeometry, dict], normalise: bool = True) -> None:
+           patches: tuple[PatchGeometry, dict], normalise: bool = True,
+           keep_going: bool = False, total: int = 0) -> None:
     """Measure and write the ``ready`` jobs with the ``patches`` geometry (and its meta
     description), normalise the mouths (unless ``normalise`` is False), compute the statistics
-    and commit; raise :class:`BuildError` (nothing committed) when a recording fails."""
+    and commit; raise :class:`BuildError` (nothing committed) when a recording fails (with
+    ``keep_going``, when none was indexed)."""
     from corpus_tools import stats
 
     timings = result.timings
@@ -532,13 +569,15 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
             track: RecordingTrack = value  # type: ignore[assignment]
             try:
                 _check_track(track, job)
-                check_alignment_fits(utterance, track, job.alignment)
+                utterance, note = check_alignment_fits(utterance, track, job.alignment)
                 clips = unit_clips(utterance, track)
             except UnitselError as error:
                 result.failures.append(BuildFailure(job.name, str(error)))
                 continue
-            if result.failures:  # checked only to list every failure: nothing is kept
+            if result.failures and not keep_going:  # checked only to list every failure
                 continue
+            if note is not None:
+                result.notes.append(note)
             _absolute_paths(track)
             rec_id = writer.add_recording(track, clips,
                                           alignment_path=absolute_path(job.alignment))
@@ -556,8 +595,9 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
         next(measured, None)  # let the generator shut its worker pool down
         if overall is not None:
             overall.close()
-        if result.failures:
-            raise BuildError(_in_order(result.failures, jobs), len(jobs), output)
+        if result.failures and (not keep_going or not result.recordings):
+            raise BuildError(_in_order(result.failures, jobs), max(total, len(jobs)), output)
+        result.failures = _in_order(result.failures, jobs)
         tick = time.perf_counter()
         if normalise:
             reference = writer.reference or mouth_reference(list(mouths.values()))
@@ -655,6 +695,7 @@ __all__ = [
     "build_corpus",
     "check_alignment_fits",
     "choose_patch_geometry",
+    "clip_alignment",
     "frame_centres",
     "frame_span",
     "measure",

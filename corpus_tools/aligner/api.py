@@ -23,7 +23,7 @@ from corpus_tools.aligner.features import (
 )
 from corpus_tools.aligner.hmm import adapt_alignments
 from corpus_tools.aligner.transcript import LetterNames, read_transcript, retime, tidy_bounds
-from unitsel.errors import PronunciationError, TextError
+from unitsel.errors import PronunciationError, TextError, UnitselError
 from unitsel.speech import target_units
 from unitsel.text.utterance import Utterance
 
@@ -46,7 +46,8 @@ def align_audio(
     adapt: bool = True,
     transcript_sources: Sequence[str | None] | None = None,
     progress: Callable[[int, int], None] | None = None,
-) -> list[Utterance]:
+    failed: Callable[[int, UnitselError], None] | None = None,
+) -> list[Utterance | None]:
     """Align decoded recordings of one speaker to their texts (both stages).
 
     Parameters
@@ -63,6 +64,10 @@ def align_audio(
         Where each text came from, for error messages.
     progress : callable, optional
         Called as ``progress(done, total)`` after each recording's stage 1.
+    failed : callable, optional
+        Called as ``failed(index, error)`` for a recording that cannot be aligned; the others
+        are aligned (and adapted) without it, and its entry is None. Without it, the first
+        such error is raised.
 
     Raises
     ------
@@ -72,18 +77,26 @@ def align_audio(
     if len(audios) != len(texts):
         raise ValueError(f"{len(audios)} recordings but {len(texts)} transcripts")
     sources = list(transcript_sources or [None] * len(texts))
-    first = []
+    first, kept = [], []
     for n, (audio, text, source) in enumerate(zip(audios, texts, sources, strict=True)):
         try:
             first.append(dtw_align(audio, text, lang, letter_names=letter_names))
-        except TextError as error:
-            raise _with_source(error, source) from None
+            kept.append(n)
+        except UnitselError as error:
+            if isinstance(error, TextError):
+                error = _with_source(error, source)
+            if failed is None:
+                raise error from None
+            failed(n, error)
         if progress is not None:
             progress(n + 1, len(audios))
-    if not adapt:
-        return first
-    features = [hmm_features(analysis_samples(audio), SAMPLE_RATE) for audio in audios]
-    return adapt_alignments(first, features)
+    if adapt and first:
+        features = [hmm_features(analysis_samples(audios[n]), SAMPLE_RATE) for n in kept]
+        first = adapt_alignments(first, features)
+    out: list[Utterance | None] = [None] * len(audios)
+    for n, utterance in zip(kept, first, strict=True):
+        out[n] = utterance
+    return out
 
 
 def align_many(
@@ -93,7 +106,8 @@ def align_many(
     letter_names: LetterNames | None = None,
     adapt: bool = True,
     progress: Callable[[int, int], None] | None = None,
-) -> list[Utterance]:
+    failed: Callable[[int, UnitselError], None] | None = None,
+) -> list[Utterance | None]:
     """Align several recordings of one speaker, each to its transcript; the speaker adaptation
     (stage 2) shares its unit models across all of them, which is worth more the more speech
     they hold (a corpus's recordings together, rather than one by one).
@@ -104,21 +118,38 @@ def align_many(
         As the arguments of :func:`align`.
     lang, letter_names, adapt, progress
         See :func:`align_audio`.
+    failed : callable, optional
+        Called as ``failed(index, error)`` for a pair that cannot be read or aligned; the
+        others are aligned together and its entry is None. Without it, the first such error
+        is raised (transcripts are all read before any audio).
 
     Returns
     -------
-    list of Utterance
+    list of Utterance (None for a failed pair)
         One per pair, in order.
     """
-    texts, sources, audios = [], [], []
-    for _, transcript in pairs:
-        text, source = read_transcript(transcript)
-        texts.append(text)
-        sources.append(source)
-    for media, _ in pairs:
-        audios.append(load_audio(media))
-    return align_audio(audios, texts, lang, letter_names=letter_names, adapt=adapt,
-                       transcript_sources=sources, progress=progress)
+    def attempt(n: int, read: Callable):
+        try:
+            return read()
+        except UnitselError as error:
+            if failed is None:
+                raise
+            failed(n, error)
+            return None
+
+    read = [attempt(n, lambda t=transcript: read_transcript(t))
+            for n, (_, transcript) in enumerate(pairs)]
+    audios = [attempt(n, lambda m=media: load_audio(m)) if read[n] is not None else None
+              for n, (media, _) in enumerate(pairs)]
+    kept = [n for n, audio in enumerate(audios) if audio is not None]
+    aligned = align_audio([audios[n] for n in kept], [read[n][0] for n in kept], lang,
+                          letter_names=letter_names, adapt=adapt,
+                          transcript_sources=[read[n][1] for n in kept], progress=progress,
+                          failed=None if failed is None else lambda k, e: failed(kept[k], e))
+    out: list[Utterance | None] = [None] * len(pairs)
+    for n, utterance in zip(kept, aligned, strict=True):
+        out[n] = utterance
+    return out
 
 
 def align(
@@ -161,8 +192,10 @@ def align(
         Unreadable or silent audio (naming the file), or a transcript that cannot fit it (with
         both durations).
     """
-    return align_many([(media_path, transcript)], lang, letter_names=letter_names,
-                      adapt=adapt)[0]
+    aligned = align_many([(media_path, transcript)], lang, letter_names=letter_names,
+                         adapt=adapt)[0]
+    assert aligned is not None  # without ``failed`` a failure raises
+    return aligned
 
 
 def even_alignment(

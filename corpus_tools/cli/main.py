@@ -11,7 +11,9 @@
 A mistake in the user's input raises a :class:`~unitsel.errors.UnitselError`; :func:`main` runs
 every subcommand inside the error boundary of :mod:`unitsel.cli.boundary`: ``corpus-tools
 COMMAND: error: ...`` (no traceback) and exit 2. A build in which a recording fails writes
-nothing (an existing corpus stays as it was) and names every recording that failed.
+nothing (an existing corpus stays as it was), names every recording that failed and exits 2;
+with ``--keep-going`` it indexes the others, lists the failures on stderr and exits 0 when it
+wrote something.
 """
 
 from __future__ import annotations
@@ -66,6 +68,9 @@ def _add_build(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="measure recordings in N processes while this one writes (default 1)")
     p.add_argument("--append", action="store_true",
                    help="add the recordings to the existing corpus CORPUS")
+    p.add_argument("--keep-going", action="store_true",
+                   help="index the recordings that can be and list the others (default: a "
+                   "failure writes nothing)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     p.set_defaults(run=_run_build, command="build")
     return p
@@ -111,7 +116,8 @@ def aligned_jobs(inputs: Sequence[str], transcripts: Sequence[str], language: st
                  output: Path):
     """Align each VIDEO to its transcript (all recordings together, so the aligner's speaker
     adaptation sees all of them) and pair the videos with the TextGrids written to
-    ``OUTPUT.alignments/``; returns ``(jobs, failures)`` like :func:`jobs_from_args`."""
+    ``OUTPUT.alignments/``; returns ``(jobs, failures)`` like :func:`jobs_from_args` (a
+    recording that cannot be aligned is a failure, the others aligned without it)."""
     from corpus_tools.aligner import align_many
     from corpus_tools.build import BuildFailure, RecordingJob
     from unitsel.alignment.textgrid import write_textgrid
@@ -127,11 +133,14 @@ def aligned_jobs(inputs: Sequence[str], transcripts: Sequence[str], language: st
     pairs = [(v, t) for v, t in zip(videos, transcripts, strict=True) if v.is_file()]
     if not pairs:
         return [], failures
-    utterances = align_many(pairs, language)
+    utterances = align_many(pairs, language, failed=lambda n, error: failures.append(
+        BuildFailure(str(pairs[n][0]), str(error))))
     folder = output.with_name(output.name + ".alignments")
     folder.mkdir(parents=True, exist_ok=True)
     jobs = []
     for (video, _), utterance in zip(pairs, utterances, strict=True):
+        if utterance is None:
+            continue
         textgrid = folder / f"{video.stem}.TextGrid"
         tmp = textgrid.with_name(f".{textgrid.name}.part")
         write_textgrid(utterance, tmp)
@@ -187,9 +196,14 @@ def _run_build(args: argparse.Namespace) -> int:
             jobs = [replace(job, speaker=args.speaker, tier=args.tier) for job in jobs]
     result = build_corpus(jobs, args.lang, Path(args.output), workers=args.workers,
                           append=args.append, show_progress=not args.quiet,
-                          failures=failures)
+                          failures=failures, keep_going=args.keep_going)
     for note in result.notes:
         print(f"corpus-tools build: {note}", file=sys.stderr)
+    if result.failures:
+        listing = "".join(f"\n  {failure}" for failure in result.failures)
+        print(f"corpus-tools build: {len(result.failures)} of "
+              f"{len(result.failures) + result.recordings} recordings could not be indexed "
+              f"(--keep-going: the others are in the corpus):{listing}", file=sys.stderr)
     verb = "extended" if args.append else "wrote"
     write_stdout(f"{verb} {result.output}: {result.recordings} recording(s), {result.frames} "
                  f"frames ({result.lost_frames} without a face), {result.units} units "

@@ -207,18 +207,58 @@ def test_frame_centre_rule_and_short_units():
     assert frame_span(centres, 0.5, 0.6) == (9, 1, True)  # past the last frame
 
 
-def test_alignment_may_run_at_most_one_frame_past_the_video(measured):
+def test_alignment_past_the_video_is_clipped_within_the_tolerance(measured):
     from corpus_tools.build import check_alignment_fits, video_end
     from unitsel.errors import AlignmentError
+    from unitsel.synthesis.inputs import AUDIO_TOLERANCE
     from unitsel.text.utterance import Utterance
 
     track, _, job = measured
     end = video_end(track)
     ok = Utterance.from_labels("en", [("sil", 0.0, end + 0.9 / FPS)])
-    check_alignment_fits(ok, track, job.alignment)
-    late = Utterance.from_labels("en", [("sil", 0.0, end + 1.1 / FPS)])
+    assert check_alignment_fits(ok, track, job.alignment) == (ok, None)  # within a frame
+    # an audio track 50 ms longer than the video (AAC padding): clipped, with a note
+    late = Utterance.from_labels("en", [("sil", 0.0, end - 0.5), ("B", end - 0.5, end - 0.02),
+                                        ("sil", end - 0.02, end + 0.05)])
+    clipped, note = check_alignment_fits(late, track, job.alignment)
+    assert clipped.end == pytest.approx(end) and clipped.labels == late.labels
+    assert "clipped" in note and "bbaf3s" in note
+    beyond = Utterance.from_labels("en", [("sil", 0.0, end - 0.5), ("B", end - 0.5, end),
+                                          ("sil", end, end + 0.05)])
+    assert check_alignment_fits(beyond, track, job.alignment)[0].labels == ["sil", "B"]
+    far = Utterance.from_labels("en", [("sil", 0.0, end + AUDIO_TOLERANCE + 0.01)])
     with pytest.raises(AlignmentError, match="bbaf3s"):
-        check_alignment_fits(late, track, job.alignment)
+        check_alignment_fits(far, track, job.alignment)
+
+
+def _longer_alignment(path: Path, name: str, seconds: float) -> Path:
+    """GRID's alignment of ``name`` (a 3 s video) with its last silence ending ``seconds``
+    after the video."""
+    rows = read_align(name)
+    a, _, w = rows[-1]
+    rows[-1] = (a, round((3.0 + seconds) * 25000), w)
+    path.write_text("".join(f"{a} {b} {w}\n" for a, b, w in rows))
+    return path
+
+
+def test_a_build_clips_an_alignment_50_ms_long_and_refuses_one_2_s_long(tmp_path):
+    name = "bbaf3s"
+    video = GRID / "video" / f"{name}.mpg"
+    short = _longer_alignment(tmp_path / "short.align", name, 0.05)
+    result = run_cli("build", video, "--alignment", short, "--lang", "en", "-o",
+                     tmp_path / "C", "-q")
+    assert result.returncode == 0, result.stderr
+    assert "clipped to the video" in result.stderr and "0.050 s after" in result.stderr
+    with Corpus.open(tmp_path / "C") as corpus:
+        units = corpus.units
+        assert units["end"].max() == pytest.approx(3.0)
+    long = _longer_alignment(tmp_path / "long.align", name, 2.0)
+    result = run_cli("build", video, "--alignment", long, "--lang", "en", "-o",
+                     tmp_path / "D", "-q")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "the alignment ends at 5.000 s but the video" in result.stderr
+    assert "ends at 3.000 s" in result.stderr
+    assert not (tmp_path / "D").exists()
 
 
 def test_contiguity(stats_corpus):
@@ -557,3 +597,32 @@ def test_stored_paths_are_normalised_and_speaker_chooses_the_tiers(tmp_path):
                    "-o", tmp_path / "C2", "-q")
     assert done.returncode == 2 and "--speaker NAME" in done.stderr
     assert "'S1'" in done.stderr and "'S2'" in done.stderr
+
+
+def test_one_bad_recording_writes_nothing_unless_keep_going(tmp_path):
+    args = []
+    for name in ("bbaf3s", "lgbm4p"):
+        args += [GRID / "video" / f"{name}.mpg", "--alignment", GRID / "align" / f"{name}.align"]
+    bad = _longer_alignment(tmp_path / "bad.align", "pbwp6n", 2.0)
+    args += [GRID / "video" / "pbwp6n.mpg", "--alignment", bad]
+    out = tmp_path / "C"
+    result = run_cli("build", *args, "--lang", "en", "-o", out, "-q")
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert "pbwp6n.mpg" in result.stderr and "nothing was written" in result.stderr
+    assert not out.exists() and not list(tmp_path.glob(".C.*"))
+
+    result = run_cli("build", *args, "--keep-going", "--lang", "en", "-o", out, "-q")
+    assert result.returncode == 0, result.stderr
+    assert "2 recording(s)" in result.stdout
+    assert "1 of 3 recordings could not be indexed" in result.stderr
+    assert "pbwp6n.mpg" in result.stderr and "the alignment ends at 5.000 s" in result.stderr
+    with Corpus.open(out) as corpus:
+        assert sorted(Path(r.path).stem for r in corpus.recordings) == ["bbaf3s", "lgbm4p"]
+
+
+def test_keep_going_with_nothing_indexable_exits_2(tmp_path):
+    bad = _longer_alignment(tmp_path / "bad.align", "pbwp6n", 2.0)
+    result = run_cli("build", GRID / "video" / "pbwp6n.mpg", "--alignment", bad, "--keep-going",
+                     "--lang", "en", "-o", tmp_path / "C", "-q")
+    assert result.returncode == 2 and "nothing was written" in result.stderr, result.stderr
+    assert not (tmp_path / "C").exists()

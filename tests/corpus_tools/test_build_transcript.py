@@ -53,3 +53,22 @@ def test_transcripts_and_alignments_do_not_mix(grid, tmp_path, capsys):
                  "--lang", "en", "-o", str(tmp_path / "c")])
     assert code == 2
     assert "not a mix" in capsys.readouterr().err
+
+
+def test_a_recording_that_cannot_be_aligned_is_listed_and_keep_going_builds_the_rest(
+        grid, tmp_path):
+    args = []
+    for name in NAMES[:2]:
+        words = [w for _, _, w in (line.split() for line in
+                                   (grid / "align" / f"{name}.align").read_text().splitlines())
+                 if w not in ("sil", "sp")]
+        args += [str(grid / "video" / f"{name}.mpg"), "--transcript", " ".join(words)]
+    wrong = tmp_path / "wrong.txt"  # far too long to be this 3 s clip's transcript
+    wrong.write_text("This transcript is a whole paragraph, " * 8 + "and not what was said.\n")
+    args += [str(grid / "video" / f"{NAMES[2]}.mpg"), "--transcript", str(wrong)]
+    output = tmp_path / "corpus"
+    assert main(["build", *args, "--lang", "en", "-o", str(output), "-q"]) == 2
+    assert not output.exists()
+    assert main(["build", *args, "--keep-going", "--lang", "en", "-o", str(output), "-q"]) == 0
+    with Corpus.open(output) as corpus:
+        assert sorted(Path(r.path).stem for r in corpus.recordings) == sorted(NAMES[:2])
