@@ -15,6 +15,8 @@ linearly with the length.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import replace
 
 import numba
 import numpy as np
@@ -30,6 +32,7 @@ from corpus_tools.aligner.features import (
     cepstra,
     match_noise,
     mel_energies,
+    pause_frames,
     speaker_pitch,
     voice_variant,
     voiced_span,
@@ -53,6 +56,10 @@ BAND_MIN_FRAMES = 150
 #: Weight of a diagonal step's cost: 1 makes a diagonal move cheaper than a horizontal plus a
 #: vertical one, which keeps the path near the diagonal where the features are ambiguous.
 DIAGONAL_WEIGHT = 1.0
+#: Cost weight of holding a synthetic frame through a pause of the recording (dtw_path).
+PAUSE_WEIGHT = 0.3
+#: A pause of the recording this far (s) from a word boundary of the DTW's is given to it.
+PAUSE_REACH = 0.5
 #: Above this many cells the banded DTW goes coarse to fine.
 MAX_DIRECT_CELLS = 4_000_000
 COARSE_FACTOR = 4
@@ -63,10 +70,10 @@ FINE_RADIUS = 12
 
 
 @numba.njit(cache=True)
-def _windowed_dtw(x, y, lo, hi, diagonal_weight):  # pragma: no cover - compiled
+def _windowed_dtw(x, y, lo, hi, diagonal_weight, y_weight):  # pragma: no cover - compiled
     """DTW of x (n, d) against y (m, d), rows of unit length, cosine distance, with row i
     restricted to columns lo[i] <= j < hi[i]; steps (1, 1) (cost times ``diagonal_weight``),
-    (1, 0) and (0, 1). Returns the path as (i, j) arrays."""
+    (1, 0) and (0, 1) (cost times ``y_weight[j]``). Returns the path as (i, j) arrays."""
     n, m, d = x.shape[0], y.shape[0], x.shape[1]
     width = 0
     for i in range(n):
@@ -95,7 +102,7 @@ def _windowed_dtw(x, y, lo, hi, diagonal_weight):  # pragma: no cover - compiled
                 if value < best:
                     best, step = value, 1
             if j > lo[i]:
-                value = current[j - 1 - lo[i]] + cost
+                value = current[j - 1 - lo[i]] + y_weight[j] * cost
                 if value < best:
                     best, step = value, 2
             current[j - lo[i]] = best
@@ -160,12 +167,16 @@ def _unit_rows(features: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(features / np.maximum(norms, 1e-12), dtype=np.float64)
 
 
-def dtw_path(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def dtw_path(x: np.ndarray, y: np.ndarray, y_pause: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
     """Warping path between feature sequences ``x`` (n, d) and ``y`` (m, d).
 
     A Sakoe–Chiba band of ±max(:data:`BAND_MIN_FRAMES`, :data:`BAND_FRACTION` · max(n, m))
     frames around the diagonal scaled by m / n; above :data:`MAX_DIRECT_CELLS` cells, coarse to
-    fine (see the module docstring).
+    fine (see the module docstring). ``y_pause`` (bool per ``y`` frame) marks pauses of the
+    recording: an ``x`` frame holds through them at :data:`PAUSE_WEIGHT` of the cost, so a
+    pause the transcript does not mark is passed over between two words rather than swallowed
+    by one.
 
     Returns
     -------
@@ -174,16 +185,18 @@ def dtw_path(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     x, y = _unit_rows(x), _unit_rows(y)
     n, m = len(x), len(y)
+    weight = np.ones(m) if y_pause is None else np.where(y_pause[:m], PAUSE_WEIGHT, 1.0)
     radius = max(BAND_MIN_FRAMES, round(BAND_FRACTION * max(n, m)))
     if n * min(m, 2 * radius + 1) <= MAX_DIRECT_CELLS:
         lo, hi = _band(n, m, radius)
-        return _windowed_dtw(x, y, lo, hi, DIAGONAL_WEIGHT)
+        return _windowed_dtw(x, y, lo, hi, DIAGONAL_WEIGHT, weight)
     xc, yc = _average_frames(x, COARSE_FACTOR), _average_frames(y, COARSE_FACTOR)
     lo, hi = _band(len(xc), len(yc), max(BAND_MIN_FRAMES, math.ceil(radius / COARSE_FACTOR)))
+    coarse_weight = _average_frames(weight[:, None], COARSE_FACTOR)[:, 0]
     coarse_i, coarse_j = _windowed_dtw(_unit_rows(xc), _unit_rows(yc), lo, hi,
-                                      DIAGONAL_WEIGHT)
+                                      DIAGONAL_WEIGHT, coarse_weight)
     lo, hi = _window_around(coarse_i, coarse_j, n, m, COARSE_FACTOR, FINE_RADIUS)
-    return _windowed_dtw(x, y, lo, hi, DIAGONAL_WEIGHT)
+    return _windowed_dtw(x, y, lo, hi, DIAGONAL_WEIGHT, weight)
 
 
 def frame_map(path_i: np.ndarray, path_j: np.ndarray, n: int) -> np.ndarray:
@@ -243,8 +256,8 @@ def _matching_rate(text: str, lang: str, real_seconds: float, source: str | None
 
 
 def _warp_bounds(speech: Speech, real_cepstra: np.ndarray, real_mel: np.ndarray,
-                 real_speech: np.ndarray, real_span: tuple[float, float],
-                 total: float) -> np.ndarray:
+                 real_speech: np.ndarray, real_pauses: np.ndarray,
+                 real_span: tuple[float, float], total: float) -> np.ndarray:
     """The synthetic units' boundaries carried onto the recording by DTW (s; first 0, last
     ``total``)."""
     synthetic = resample_poly(speech.samples, SAMPLE_RATE, speech.sample_rate).astype(np.float32)
@@ -259,7 +272,7 @@ def _warp_bounds(speech: Speech, real_cepstra: np.ndarray, real_mel: np.ndarray,
     r1, s1 = min(r1, len(real_cepstra)), min(s1, len(syn_cepstra))
     x = alignment_features(syn_cepstra[s0:s1])
     y = alignment_features(real_cepstra[r0:r1])
-    path_i, path_j = dtw_path(x, y)
+    path_i, path_j = dtw_path(x, y, real_pauses[r0:r1])
     mapped = frame_map(path_i, path_j, len(x))
     syn_frames = np.array([u.start / HOP_SECONDS - s0 for u in speech.utterance.units[1:]])
     real_frames = np.interp(syn_frames, np.arange(len(x)), mapped)
@@ -306,8 +319,53 @@ def dtw_align(
     real_cepstra = cepstra(real_mel)
     speech = speak(text, inventory.code, rate=rate, letter_names=letter_names,
                    variant=variant or None)
-    bounds = _warp_bounds(speech, real_cepstra, real_mel, real_speech, real_span, total)
-    return retime(speech.utterance, tidy_bounds(bounds, total), audio.path)
+    pauses = pause_frames(real_mel)
+    bounds = _warp_bounds(speech, real_cepstra, real_mel, real_speech, pauses, real_span, total)
+    template, bounds = place_pauses(speech.utterance, bounds, pause_runs(pauses, real_span))
+    return retime(template, tidy_bounds(bounds, total), audio.path)
+
+
+def pause_runs(pauses: np.ndarray, span: tuple[float, float]) -> list[tuple[float, float]]:
+    """The pauses (:func:`~corpus_tools.aligner.features.pause_frames`) inside the speech
+    ``span`` as (start, end) seconds."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], pauses.astype(np.int8), [0]])))
+    half = HOP_SECONDS / 2
+    runs = [(a * HOP_SECONDS - half, b * HOP_SECONDS - half)
+            for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return [(a, b) for a, b in runs if a > span[0] and b < span[1]]
+
+
+def place_pauses(template: Utterance, bounds: np.ndarray, runs: Sequence[tuple[float, float]]
+                 ) -> tuple[Utterance, np.ndarray]:
+    """Pauses of the recording given to the word boundaries the DTW put nearest them.
+
+    Each run (s) within :data:`PAUSE_REACH` of a boundary between two words becomes a ``sil``
+    unit there (the transcript's own pause at that place, or a new one), so the word before
+    it no longer swallows it. Returns the units and their boundaries.
+    """
+    units = list(template.units)
+    bounds = list(np.asarray(bounds, float))
+    sil = next((u for u in units if u.label == SIL), None)
+    if sil is None:
+        return template, np.asarray(bounds)
+    for a, b in runs:
+        candidates = [k for k in range(1, len(units))
+                      if units[k - 1].label == SIL or units[k].label == SIL
+                      or units[k - 1].word != units[k].word]
+        if not candidates:
+            break
+        k = min(candidates, key=lambda k: abs(bounds[k] - min(max(bounds[k], a), b)))
+        if abs(bounds[k] - min(max(bounds[k], a), b)) > PAUSE_REACH:
+            continue
+        if units[k].label == SIL and k < len(units) - 1:  # the transcript's pause
+            bounds[k], bounds[k + 1] = a, max(b, bounds[k + 1])
+        elif units[k - 1].label == SIL and k > 1:
+            bounds[k - 1], bounds[k] = min(a, bounds[k - 1]), b
+        elif units[k - 1].label != SIL and units[k].label != SIL:
+            units.insert(k, replace(sil, word=None))
+            bounds[k:k + 1] = [a, b]
+    bounds = np.maximum.accumulate(np.asarray(bounds))
+    return replace(template, units=tuple(units)), bounds
 
 
 __all__ = [
@@ -319,8 +377,12 @@ __all__ = [
     "FINE_RADIUS",
     "MAX_DIRECT_CELLS",
     "MAX_LENGTH_RATIO",
+    "PAUSE_REACH",
+    "PAUSE_WEIGHT",
     "RATE_TOLERANCE",
     "dtw_align",
     "dtw_path",
     "frame_map",
+    "pause_runs",
+    "place_pauses",
 ]

@@ -46,6 +46,11 @@ WEAK_SPEECH_DB = 8.0
 HIGH_BAND_HZ = 3000.0
 #: Loud frames must come in runs at least this long (frames) to count as speech.
 VOICED_RUN = 3
+#: A pause: a run of at least this many frames no more than WEAK_SPEECH_DB above the noise
+#: floor in either band (150 ms: shorter quiet runs are stop closures).
+PAUSE_RUN = 15
+#: A louder stretch this short (frames) inside a pause is a click, not speech.
+PAUSE_CLICK = 5
 #: The espeak-ng variant spoken for a speaker whose median pitch is above FEMALE_PITCH_HZ.
 FEMALE_VARIANT = "f3"
 FEMALE_PITCH_HZ = 165.0
@@ -293,6 +298,36 @@ def voiced_span(samples: np.ndarray, sample_rate: int = SAMPLE_RATE,
     half = HOP_SECONDS / 2  # frame k is centred at k * hop: its edges are half a hop away
     return max(0.0, first * HOP_SECONDS - half), min(len(x) / sample_rate,
                                                       last * HOP_SECONDS + half)
+
+
+def pause_frames(energies: np.ndarray, sample_rate: int = SAMPLE_RATE) -> np.ndarray:
+    """Frames (of :func:`mel_energies`) inside a pause of the speech: runs of at least
+    :data:`PAUSE_RUN` frames within :data:`WEAK_SPEECH_DB` of the noise floor (the 10th
+    percentile) in both the full and the high band (:func:`voiced_span`'s levels), through
+    louder stretches of at most :data:`PAUSE_CLICK` frames (clicks).
+
+    Returns
+    -------
+    ndarray of bool, shape (n_frames,)
+    """
+    full, high = _band_levels_db(energies, sample_rate)
+    quiet = (full <= np.percentile(full, 10) + WEAK_SPEECH_DB) & (
+        high <= np.percentile(high, 10) + WEAK_SPEECH_DB)
+    loud = _runs(~quiet)
+    for a, b in loud:
+        if b - a <= PAUSE_CLICK and a > 0 and b < len(quiet):
+            quiet[a:b] = True
+    out = np.zeros(len(quiet), bool)
+    for a, b in _runs(quiet):
+        if b - a >= PAUSE_RUN:
+            out[a:b] = True
+    return out
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) of each run of True in ``mask``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
 
 
 def speaker_pitch(samples: np.ndarray, sample_rate: int = SAMPLE_RATE) -> float | None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numba
 import numpy as np
@@ -20,6 +21,7 @@ import numpy as np
 from corpus_tools.aligner.features import HMM_HOP_SECONDS
 from corpus_tools.aligner.transcript import retime, tidy_bounds
 from unitsel.speech import enforce_min_durations
+from unitsel.text.inventory import SIL
 from unitsel.text.utterance import TimedUnit, Utterance
 
 #: Left-to-right states per unit (a unit lasts at least this many frames).
@@ -34,19 +36,28 @@ PRIOR_FRAMES = 8.0
 VARIANCE_FLOOR = 0.02
 #: A unit may move this far (s) from where the previous round put it.
 ADAPT_RADIUS = 0.30
+#: Log-likelihood added on entering a pause between words that the transcript does not mark.
+OPTIONAL_PAUSE = -10.0
+#: A pause the HMM inserts is kept when it lasts this long (s); a shorter one is a closure.
+MIN_PAUSE_SECONDS = 0.1
+#: Log-likelihood added on skipping a pause that the transcript marks (preferred, not required).
+SKIP_MARKED_PAUSE = -10.0
 
 
 @numba.njit(cache=True)
-def _banded_viterbi(features, means, inv_vars, log_norms, lo, hi):  # pragma: no cover
-    """Most likely state per frame of a left-to-right chain (stay or advance one state; start
-    in state 0, end in the last), frame t restricted to states lo[t] <= s < hi[t]; Gaussian
-    log-likelihoods with diagonal covariance. Returns -1s when no path fits the window."""
+def _banded_viterbi(features, means, inv_vars, log_norms, lo, hi, skip_from, skip_score,
+                    enter_score):  # pragma: no cover - compiled
+    """Most likely state per frame of a left-to-right chain (stay, advance one state, or from
+    state ``skip_from[s]`` when it is >= 0: past an optional unit), start in state 0, end in
+    the last; ``enter_score[s]`` is added on advancing into s, ``skip_score[s]`` on skipping
+    into it; frame t restricted to states lo[t] <= s < hi[t]; Gaussian log-likelihoods with
+    diagonal covariance. Returns -1s when no path fits the window."""
     n_frames, dim = features.shape
     n_states = means.shape[0]
     width = 0
     for t in range(n_frames):
         width = max(width, hi[t] - lo[t])
-    advanced = np.zeros((n_frames, width), np.bool_)
+    came = np.zeros((n_frames, width), np.int8)  # 0 stayed, 1 advanced, 2 skipped
     previous = np.full(width, -np.inf)
     current = np.full(width, -np.inf)
     for t in range(n_frames):
@@ -57,19 +68,22 @@ def _banded_viterbi(features, means, inv_vars, log_norms, lo, hi):  # pragma: no
                     continue
                 best = 0.0
             else:
-                stay = -np.inf
+                best = -np.inf
+                step = 0
                 if lo[t - 1] <= s < hi[t - 1]:
-                    stay = previous[s - lo[t - 1]]
-                advance = -np.inf
+                    best = previous[s - lo[t - 1]]
                 if s > 0 and lo[t - 1] <= s - 1 < hi[t - 1]:
-                    advance = previous[s - 1 - lo[t - 1]]
-                if advance > stay:
-                    best = advance
-                    advanced[t, s - lo[t]] = True
-                else:
-                    best = stay
+                    advance = previous[s - 1 - lo[t - 1]] + enter_score[s]
+                    if advance > best:
+                        best, step = advance, 1
+                k = skip_from[s]
+                if k >= 0 and lo[t - 1] <= k < hi[t - 1]:
+                    skip = previous[k - lo[t - 1]] + skip_score[s]
+                    if skip > best:
+                        best, step = skip, 2
                 if best == -np.inf:
                     continue
+                came[t, s - lo[t]] = step
             ll = log_norms[s]
             for k in range(dim):
                 diff = features[t, k] - means[s, k]
@@ -84,11 +98,61 @@ def _banded_viterbi(features, means, inv_vars, log_norms, lo, hi):  # pragma: no
     s = last
     for t in range(n_frames - 1, -1, -1):
         states[t] = s
-        if t > 0 and advanced[t, s - lo[t]]:
-            s -= 1
+        if t > 0:
+            step = came[t, s - lo[t]]
+            if step == 1:
+                s -= 1
+            elif step == 2:
+                s = skip_from[s]
     return states
 
 
+def with_optional_pauses(utterance: Utterance) -> tuple[Utterance, np.ndarray, np.ndarray]:
+    """``utterance`` with a pause (``sil``, no length) between every two words that have
+    none, for the HMM to use or skip (as MFA's and HTK's optional silence between words).
+
+    Returns
+    -------
+    expanded : Utterance
+    optional : ndarray of bool
+        Per unit of ``expanded``: a pause that may be skipped (the inserted ones, and the
+        transcript's own pauses between words).
+    marked : ndarray of bool
+        Per unit: a pause of the transcript (skipped at :data:`SKIP_MARKED_PAUSE`; the
+        inserted ones are entered at :data:`OPTIONAL_PAUSE`).
+    """
+    units = utterance.units
+    sil = next((u for u in units if u.label == SIL), None)
+    out, optional, marked = [], [], []
+    for k, unit in enumerate(units):
+        inner = 0 < k < len(units) - 1
+        if (inner and unit.label != SIL and units[k - 1].label != SIL and sil is not None
+                and unit.word != units[k - 1].word):
+            out.append(replace(sil, start=unit.start, end=unit.start, word=None))
+            optional.append(True)
+            marked.append(False)
+        out.append(unit)
+        optional.append(inner and unit.label == SIL)
+        marked.append(inner and unit.label == SIL)
+    return (replace(utterance, units=tuple(out)), np.array(optional, bool),
+            np.array(marked, bool))
+
+
+def _skips(optional: np.ndarray, marked: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The chain's ``skip_from``, ``skip_score`` and ``enter_score`` (see _banded_viterbi)."""
+    n_states = len(optional) * STATES_PER_UNIT
+    skip_from = np.full(n_states, -1, np.int64)
+    skip_score = np.zeros(n_states)
+    enter_score = np.zeros(n_states)
+    for u in np.flatnonzero(optional):
+        first = u * STATES_PER_UNIT
+        skip_from[first + STATES_PER_UNIT] = first - 1
+        if marked[u]:
+            skip_score[first + STATES_PER_UNIT] = SKIP_MARKED_PAUSE
+        else:
+            enter_score[first] = OPTIONAL_PAUSE
+    return skip_from, skip_score, enter_score
 
 
 def _frame_bounds(utterance: Utterance, n_frames: int) -> np.ndarray:
@@ -209,36 +273,67 @@ def adapt_alignments(
     usable = [len(x) >= len(u.units) * STATES_PER_UNIT
               for u, x in zip(utterances, features, strict=True)]
     states = [_initial_states(b) for b in bounds]
+    # the first models from the initial alignments; then every chain has its optional pauses
+    models = _UnitModels([u for u, ok in zip(utterances, usable, strict=True) if ok],
+                         [x for x, ok in zip(features, usable, strict=True) if ok],
+                         [c for c, ok in zip(states, usable, strict=True) if ok]
+                         ) if any(usable) else None
+    expanded, optional, marked, skips = [], [], [], []
+    for k, utterance in enumerate(utterances):
+        longer, is_optional, is_marked = with_optional_pauses(utterance)
+        place = np.flatnonzero(~(is_optional & ~is_marked))  # where the original units went
+        unit_bounds = np.empty(len(longer.units) + 1, np.int64)
+        unit_bounds[place] = bounds[k][:-1]
+        unit_bounds[-1] = bounds[k][-1]
+        for u in np.flatnonzero(is_optional & ~is_marked):  # an inserted pause starts with the
+            unit_bounds[u] = unit_bounds[u + 1]  # next unit, so it has no length
+        states[k] = place[states[k] // STATES_PER_UNIT] * STATES_PER_UNIT + \
+            states[k] % STATES_PER_UNIT
+        bounds[k] = unit_bounds
+        expanded.append(longer)
+        optional.append(is_optional)
+        marked.append(is_marked)
+        skips.append(_skips(is_optional, is_marked))
     radius = round(ADAPT_RADIUS / HMM_HOP_SECONDS)
+    min_pause = round(MIN_PAUSE_SECONDS / HMM_HOP_SECONDS)
+    trained = [k for k, ok in enumerate(usable) if ok]
     for _ in range(iterations):
-        trained = [k for k, ok in enumerate(usable) if ok]
-        if not trained:
+        if not trained or models is None:
             break
-        models = _UnitModels([utterances[k] for k in trained], [features[k] for k in trained],
-                             [states[k] for k in trained])
         changed = frames = 0
         for k in trained:
             lo, hi = _state_window(bounds[k], radius)
-            chain = _banded_viterbi(features[k], *models.chain(utterances[k]), lo, hi)
+            chain = _banded_viterbi(features[k], *models.chain(expanded[k]), lo, hi, *skips[k])
             if chain[0] < 0:  # no path inside the window: keep the previous alignment
                 continue
             changed += int(np.count_nonzero(chain != states[k]))
             frames += len(chain)
             states[k] = chain
             starts = np.searchsorted(chain // STATES_PER_UNIT,
-                                     np.arange(len(utterances[k].units)), side="left")
+                                     np.arange(len(expanded[k].units)), side="left")
             bounds[k] = np.append(starts, len(chain)).astype(np.int64)
         if not frames or changed / frames < ADAPT_CONVERGED:
             break
+        models = _UnitModels([expanded[k] for k in trained], [features[k] for k in trained],
+                             [states[k] for k in trained])
     out = []
-    for utterance, b, ok in zip(utterances, bounds, usable, strict=True):
+    for k, (utterance, b, ok) in enumerate(zip(utterances, bounds, usable, strict=True)):
         if not ok:
             out.append(utterance)
             continue
+        # the pauses the audio holds; a shorter inserted one is a stop's closure, given back
+        lengths = b[1:] - b[:-1]
+        drop = optional[k] & ((lengths == 0) | (~marked[k] & (lengths < min_pause)))
+        b = b.copy()
+        for u in np.flatnonzero(drop):
+            b[u + 1] = b[u]
+        keep = ~drop
+        template = replace(expanded[k], units=tuple(
+            u for u, kept in zip(expanded[k].units, keep, strict=True) if kept))
         # a boundary lies between the last frame of one unit and the first of the next, half a
         # hop before that frame's centre
-        times = (b.astype(float) - 0.5) * HMM_HOP_SECONDS
-        out.append(retime(utterance, tidy_bounds(times, utterance.end), utterance.source))
+        times = (np.append(b[:-1][keep], b[-1]).astype(float) - 0.5) * HMM_HOP_SECONDS
+        out.append(retime(template, tidy_bounds(times, utterance.end), utterance.source))
     return out
 
 
@@ -246,8 +341,12 @@ __all__ = [
     "ADAPT_CONVERGED",
     "ADAPT_ITERATIONS",
     "ADAPT_RADIUS",
+    "MIN_PAUSE_SECONDS",
+    "OPTIONAL_PAUSE",
     "PRIOR_FRAMES",
+    "SKIP_MARKED_PAUSE",
     "STATES_PER_UNIT",
     "VARIANCE_FLOOR",
     "adapt_alignments",
+    "with_optional_pauses",
 ]

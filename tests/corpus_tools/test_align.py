@@ -160,7 +160,9 @@ def test_grid_word_boundaries_beat_the_even_baseline():
         result = aligner.align(media, text, "en", letter_names=GRID_LETTER_NAMES)
         audio = aligner.load_audio(media)
         baseline = aligner.even_alignment(audio, text, "en", letter_names=GRID_LETTER_NAMES)
-        assert result.labels == target_units(text, "en", letter_names=GRID_LETTER_NAMES).labels
+        spoken = [label for label in result.labels if label != "sil"]
+        assert spoken == [label for label in target_units(
+            text, "en", letter_names=GRID_LETTER_NAMES).labels if label != "sil"]
         _check_tiling(result, audio.duration)
         for (start, end, word), mine, even in zip(words, result.words, baseline.words,
                                                  strict=True):
@@ -171,6 +173,32 @@ def test_grid_word_boundaries_beat_the_even_baseline():
     assert np.median(ours) < np.median(naive)
     assert np.mean(ours <= 0.04 + 1e-6) > np.mean(naive <= 0.04 + 1e-6) + 0.15
     assert np.mean(ours <= 0.04 + 1e-6) >= 0.5
+
+
+def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
+    """Ten held-out GRID clips (every 10th in sorted order, README "Results") joined into one
+    30 s recording, the transcript without punctuation: the pauses between the sentences are
+    found from the audio, not swallowed by the sentences' last words (36.7 % of the word
+    boundaries within 40 ms before; the issue's goal, 85 %, is not reached yet)."""
+    _need(GRID / "video")
+    names = sorted(p.stem for p in (GRID / "align").glob("*.align"))[::10][:10]
+    pieces, truth, texts, offset = [], [], [], 0.0
+    for name in names:
+        audio = aligner.load_audio(GRID / "video" / f"{name}.mpg")
+        words = _grid_words(name)
+        truth += [(start + offset, end + offset) for start, end, _ in words]
+        texts.append(" ".join(w for *_, w in words))
+        pieces.append(audio.samples)
+        offset += audio.duration
+    joined = aligner.Audio(np.concatenate(pieces), audio.sample_rate, "joined GRID clips")
+    result = aligner.align_audio([joined], [" ".join(texts)], "en",
+                                 letter_names=GRID_LETTER_NAMES)[0]
+    _check_tiling(result, joined.duration)
+    errors = [x for (start, end), word in zip(truth, result.words, strict=True)
+              for x in (word.start - start, word.end - end)]
+    assert np.mean(np.abs(errors) <= 0.04 + 1e-6) >= 0.65
+    inner_pauses = [u for u in result.units[1:-1] if u.label == "sil" and u.duration > 0.3]
+    assert len(inner_pauses) >= len(names) - 1
 
 
 def test_grid_clips_aligned_together_adapt_better():
