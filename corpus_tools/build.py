@@ -177,13 +177,9 @@ def video_end(track: RecordingTrack) -> float:
 
 def check_alignment_fits(utterance: Utterance, track: RecordingTrack, alignment: Path
                          ) -> tuple[Utterance, str | None]:
-    """The alignment fitted to the video, and a note when it was clipped.
-
-    An alignment may run past the end of the video by one frame as it is; by up to
-    :data:`~unitsel.synthesis.inputs.AUDIO_TOLERANCE` (the synthesiser's tolerance between
-    audio and video: an audio track longer than its video by AAC priming and padding) it is
-    clipped to the video, with a note; further, ``AlignmentError``.
-    """
+    """The alignment fitted to the video, and a note when it was clipped: one frame past the
+    video's end is kept, up to :data:`~unitsel.synthesis.inputs.AUDIO_TOLERANCE` (AAC priming
+    and padding) is clipped, more is an ``AlignmentError``."""
     from unitsel.synthesis.inputs import AUDIO_TOLERANCE
 
     end = video_end(track)
@@ -196,19 +192,17 @@ def check_alignment_fits(utterance: Utterance, track: RecordingTrack, alignment:
             f"{end:.3f} s ({track.n_frames} frames at {track.fps:g} fps), more than "
             f"{AUDIO_TOLERANCE:g} s earlier; is this the alignment of another recording?",
             path=str(alignment))
-    return clip_alignment(utterance, end), (
-        f"{track.path}: the alignment ends {utterance.end - end:.3f} s after the video (at "
-        f"{utterance.end:.3f} s, the video at {end:.3f} s); clipped to the video")
+    return clip_alignment(utterance, end), (f"{track.path}: the alignment ends "
+                                            f"{utterance.end - end:.3f} s after the video; "
+                                            "clipped to the video")
 
 
 def clip_alignment(utterance: Utterance, end: float) -> Utterance:
-    """``utterance`` cut at ``end`` s: units that start there or later are dropped (all but
-    the first, so one unit is left), the others and the words end by ``end``."""
-    kept = [u for k, u in enumerate(utterance.units) if k == 0 or u.start < end]
-    units = tuple(replace(u, start=min(u.start, end), end=min(u.end, end)) for u in kept)
-    words = tuple(replace(w, start=min(w.start, end), end=min(w.end, end))
-                  for w in utterance.words)
-    return replace(utterance, units=units, words=words)
+    """``utterance`` cut at ``end`` s (units that start there or later dropped, but the first)."""
+    units = tuple(replace(u, start=min(u.start, end), end=min(u.end, end))
+                  for k, u in enumerate(utterance.units) if k == 0 or u.start < end)
+    return replace(utterance, units=units, words=tuple(
+        replace(w, start=min(w.start, end), end=min(w.end, end)) for w in utterance.words))
 
 
 def unit_clips(utterance: Utterance, track: RecordingTrack) -> list[UnitClip]:
@@ -462,7 +456,7 @@ def build_corpus(
         the measured values as the normalised ones too (zero offsets, for comparisons). With
         ``append`` the existing corpus's reference is kept.
     keep_going : bool
-        Index the recordings that can be, and list the others in the result's ``failures``.
+        Index the recordings that can be; the others are listed in the result's ``failures``.
 
     Returns
     -------
@@ -536,8 +530,8 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
            keep_going: bool = False, total: int = 0) -> None:
     """Measure and write the ``ready`` jobs with the ``patches`` geometry (and its meta
     description), normalise the mouths (unless ``normalise`` is False), compute the statistics
-    and commit; raise :class:`BuildError` (nothing committed) when a recording fails (with
-    ``keep_going``, when none was indexed)."""
+    and commit; raise :class:`BuildError` (nothing committed) when a recording fails
+    (``keep_going``: when none was indexed)."""
     from corpus_tools import stats
 
     timings = result.timings

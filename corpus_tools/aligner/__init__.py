@@ -1,5 +1,13 @@
 """The built-in aligner: recording + transcript → timed units (DESIGN.md §1, §3, §8).
 
+For English, the first pass is PocketSphinx's forced alignment with CMU's speaker-independent
+en-us model, shipped in the ``pocketsphinx`` wheel (:func:`sphinx_align`; our units are CMU's
+phones, each word given with our front end's pronunciation). It inserts an optional silence
+between every two words, and on held-out GRID clips it beats the two stages below (85 % of
+the word boundaries within 40 ms against 65 % on one clip, 80 % on 29 clips together), so its
+alignment is kept as it is; where it finds none, and for Mandarin, the two stages run. Every
+recording is first checked to fit its transcript (:func:`check_fits`).
+
 Two stages. First the transcript is spoken by espeak-ng (:func:`unitsel.speech.espeak.speak`),
 whose units' times are known, and the synthetic and the real speech are matched frame by frame
 with dynamic time warping: every unit boundary is carried from the synthetic clock to the real
@@ -36,6 +44,10 @@ Stage 1: DTW against synthetic speech (:func:`dtw_align`)
        :data:`FINE_RADIUS` frames around it), so time and memory grow linearly with the length.
     6. **Boundaries**: each synthetic boundary is mapped through the path (the mean real frame
        matched to each synthetic frame, interpolated between frames).
+    7. **Pauses** the transcript does not mark: quiet runs of the recording of at least
+       :data:`PAUSE_RUN` frames (:func:`pause_frames`, through clicks) are held through by a
+       synthetic frame at :data:`PAUSE_WEIGHT` of the cost, then each becomes a ``sil`` unit at
+       the word boundary nearest to it (:func:`place_pauses`).
 
 Stage 2: speaker adaptation (:func:`adapt_alignments`)
     A left-to-right HMM with :data:`STATES_PER_UNIT` diagonal-Gaussian states per unit over
@@ -44,7 +56,11 @@ Stage 2: speaker adaptation (:func:`adapt_alignments`)
     so rare labels borrow strength), every recording re-aligned by Viterbi inside a window
     around its previous alignment, repeated until the alignments settle. One recording adapts
     to itself; several recordings of one speaker (:func:`align_many`, ``corpus-tools align`` with
-    several pairs) adapt far better, as they share the models.
+    several pairs) adapt far better, as they share the models. Between every two words the
+    chain has an optional pause (:func:`with_optional_pauses`, as MFA's and HTK's optional
+    silence): entered at :data:`OPTIONAL_PAUSE`, kept when it lasts
+    :data:`MIN_PAUSE_SECONDS`; the transcript's own pauses are preferred, skipped at
+    :data:`SKIP_MARKED_PAUSE`.
 
 Every unit lasts at least :data:`MIN_UNIT_SECONDS`; the units tile the audio from 0 to its end.
 
@@ -65,6 +81,8 @@ Modules (every public name is also importable from :mod:`corpus_tools.aligner`):
     Stage 1: the banded DTW (:func:`dtw_path`) and :func:`dtw_align`.
 :mod:`~corpus_tools.aligner.hmm`
     Stage 2: :func:`adapt_alignments`.
+:mod:`~corpus_tools.aligner.sphinx`
+    English first pass: :func:`sphinx_align`.
 :mod:`~corpus_tools.aligner.api`
     :func:`align`, :func:`align_many`, :func:`align_audio`, :func:`even_alignment`.
 :mod:`~corpus_tools.cli.align`
@@ -83,10 +101,15 @@ from corpus_tools.aligner.dtw import (
     FINE_RADIUS,
     MAX_DIRECT_CELLS,
     MAX_LENGTH_RATIO,
+    PAUSE_REACH,
+    PAUSE_WEIGHT,
     RATE_TOLERANCE,
+    check_fits,
     dtw_align,
     dtw_path,
     frame_map,
+    pause_runs,
+    place_pauses,
 )
 from corpus_tools.aligner.features import (
     FEMALE_PITCH_HZ,
@@ -122,10 +145,20 @@ from corpus_tools.aligner.hmm import (
     ADAPT_CONVERGED,
     ADAPT_ITERATIONS,
     ADAPT_RADIUS,
+    MIN_PAUSE_SECONDS,
+    OPTIONAL_PAUSE,
     PRIOR_FRAMES,
+    SKIP_MARKED_PAUSE,
     STATES_PER_UNIT,
     VARIANCE_FLOOR,
     adapt_alignments,
+    with_optional_pauses,
+)
+from corpus_tools.aligner.sphinx import (
+    SPHINX_HOP_SECONDS,
+    SPHINX_MIN_PAUSE,
+    sphinx_align,
+    sphinx_available,
 )
 from corpus_tools.aligner.transcript import (
     MIN_UNIT_SECONDS,
@@ -155,13 +188,20 @@ __all__ = [
     "MEL_FLOOR_DB",
     "MEL_HIGH_HZ",
     "MEL_LOW_HZ",
+    "MIN_PAUSE_SECONDS",
     "MIN_UNIT_SECONDS",
     "N_CEPSTRA",
     "N_FFT",
     "N_MELS",
+    "OPTIONAL_PAUSE",
+    "PAUSE_REACH",
+    "PAUSE_WEIGHT",
     "PRIOR_FRAMES",
     "RATE_TOLERANCE",
     "SAMPLE_RATE",
+    "SKIP_MARKED_PAUSE",
+    "SPHINX_HOP_SECONDS",
+    "SPHINX_MIN_PAUSE",
     "STATES_PER_UNIT",
     "VARIANCE_FLOOR",
     "VOICED_RUN",
@@ -176,6 +216,7 @@ __all__ = [
     "alignment_features",
     "analysis_samples",
     "cepstra",
+    "check_fits",
     "dtw_align",
     "dtw_path",
     "even_alignment",
@@ -186,10 +227,15 @@ __all__ = [
     "mel_energies",
     "mel_filterbank",
     "mfcc",
+    "pause_runs",
+    "place_pauses",
     "read_transcript",
     "retime",
     "speaker_pitch",
+    "sphinx_align",
+    "sphinx_available",
     "tidy_bounds",
     "voice_variant",
     "voiced_span",
+    "with_optional_pauses",
 ]

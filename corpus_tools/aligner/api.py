@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from corpus_tools.aligner.dtw import dtw_align
+from corpus_tools.aligner.dtw import check_fits, dtw_align
 from corpus_tools.aligner.features import (
     SAMPLE_RATE,
     Audio,
@@ -22,6 +22,7 @@ from corpus_tools.aligner.features import (
     voiced_span,
 )
 from corpus_tools.aligner.hmm import adapt_alignments
+from corpus_tools.aligner.sphinx import sphinx_align, sphinx_available
 from corpus_tools.aligner.transcript import LetterNames, read_transcript, retime, tidy_bounds
 from unitsel.errors import PronunciationError, TextError, UnitselError
 from unitsel.speech import target_units
@@ -47,6 +48,7 @@ def align_audio(
     transcript_sources: Sequence[str | None] | None = None,
     progress: Callable[[int, int], None] | None = None,
     failed: Callable[[int, UnitselError], None] | None = None,
+    first_pass: str = "auto",
 ) -> list[Utterance | None]:
     """Align decoded recordings of one speaker to their texts (both stages).
 
@@ -59,11 +61,18 @@ def align_audio(
     letter_names : mapping, optional
         See :func:`~corpus_tools.aligner.dtw.dtw_align`.
     adapt : bool
-        Run stage 2 (speaker adaptation over all the recordings).
+        Run stage 2 (speaker adaptation over all the recordings) on the recordings that the
+        DTW aligned (an alignment of PocketSphinx's is kept as it is: adapting it lowered the
+        share of GRID word boundaries within 40 ms from 85 % to 81 %).
     transcript_sources : sequence of str or None, optional
         Where each text came from, for error messages.
     progress : callable, optional
         Called as ``progress(done, total)`` after each recording's stage 1.
+    first_pass : {"auto", "sphinx", "dtw"}
+        Stage 1: PocketSphinx (:func:`~corpus_tools.aligner.sphinx.sphinx_align`; "auto"
+        for English when the ``pocketsphinx`` package is installed), falling back to the DTW
+        against espeak-ng (:func:`~corpus_tools.aligner.dtw.dtw_align`) where it finds no
+        alignment; or the DTW alone.
     failed : callable, optional
         Called as ``failed(index, error)`` for a recording that cannot be aligned; the others
         are aligned (and adapted) without it, and its entry is None. Without it, the first
@@ -77,10 +86,22 @@ def align_audio(
     if len(audios) != len(texts):
         raise ValueError(f"{len(audios)} recordings but {len(texts)} transcripts")
     sources = list(transcript_sources or [None] * len(texts))
-    first, kept = [], []
+    use_sphinx = first_pass == "sphinx" or (
+        first_pass == "auto" and lang == "en" and sphinx_available())
+    if first_pass == "sphinx" and (lang != "en" or not sphinx_available()):
+        raise ValueError("first_pass='sphinx' needs English and the pocketsphinx package")
+    first, kept, by_dtw = [], [], []
     for n, (audio, text, source) in enumerate(zip(audios, texts, sources, strict=True)):
         try:
-            first.append(dtw_align(audio, text, lang, letter_names=letter_names))
+            aligned = None
+            if use_sphinx:
+                check_fits(audio, text, lang, letter_names=letter_names)
+                aligned = sphinx_align(audio, target_units(text, lang,
+                                                           letter_names=letter_names))
+            if aligned is None:
+                aligned = dtw_align(audio, text, lang, letter_names=letter_names)
+                by_dtw.append(len(first))
+            first.append(aligned)
             kept.append(n)
         except UnitselError as error:
             if isinstance(error, TextError):
@@ -90,9 +111,11 @@ def align_audio(
             failed(n, error)
         if progress is not None:
             progress(n + 1, len(audios))
-    if adapt and first:
+    if adapt and by_dtw:  # PocketSphinx's alignments train the models, as they are better
         features = [hmm_features(analysis_samples(audios[n]), SAMPLE_RATE) for n in kept]
-        first = adapt_alignments(first, features)
+        adapted = adapt_alignments(first, features)
+        for k in by_dtw:
+            first[k] = adapted[k]
     out: list[Utterance | None] = [None] * len(audios)
     for n, utterance in zip(kept, first, strict=True):
         out[n] = utterance
@@ -107,6 +130,7 @@ def align_many(
     adapt: bool = True,
     progress: Callable[[int, int], None] | None = None,
     failed: Callable[[int, UnitselError], None] | None = None,
+    first_pass: str = "auto",
 ) -> list[Utterance | None]:
     """Align several recordings of one speaker, each to its transcript; the speaker adaptation
     (stage 2) shares its unit models across all of them, which is worth more the more speech
@@ -116,7 +140,7 @@ def align_many(
     ----------
     pairs : sequence of (media, transcript)
         As the arguments of :func:`align`.
-    lang, letter_names, adapt, progress
+    lang, letter_names, adapt, progress, first_pass
         See :func:`align_audio`.
     failed : callable, optional
         Called as ``failed(index, error)`` for a pair that cannot be read or aligned; the
@@ -145,6 +169,7 @@ def align_many(
     aligned = align_audio([audios[n] for n in kept], [read[n][0] for n in kept], lang,
                           letter_names=letter_names, adapt=adapt,
                           transcript_sources=[read[n][1] for n in kept], progress=progress,
+                          first_pass=first_pass,
                           failed=None if failed is None else lambda k, e: failed(kept[k], e))
     out: list[Utterance | None] = [None] * len(pairs)
     for n, utterance in zip(kept, aligned, strict=True):
@@ -159,6 +184,7 @@ def align(
     *,
     letter_names: LetterNames | None = None,
     adapt: bool = True,
+    first_pass: str = "auto",
 ) -> Utterance:
     """Time-align a transcript to the speech of a recording.
 
@@ -174,6 +200,8 @@ def align(
         (:data:`~unitsel.text.english.GRID_LETTER_NAMES` for GRID's "zed").
     adapt : bool
         Refine with unit models trained on this recording (stage 2).
+    first_pass : {"auto", "sphinx", "dtw"}
+        See :func:`align_audio`.
 
     Returns
     -------
@@ -193,7 +221,7 @@ def align(
         both durations).
     """
     aligned = align_many([(media_path, transcript)], lang, letter_names=letter_names,
-                         adapt=adapt)[0]
+                         adapt=adapt, first_pass=first_pass)[0]
     assert aligned is not None  # without ``failed`` a failure raises
     return aligned
 

@@ -279,6 +279,27 @@ def _warp_bounds(speech: Speech, real_cepstra: np.ndarray, real_mel: np.ndarray,
     return np.concatenate([[0.0], (r0 + real_frames) * HOP_SECONDS, [total]])
 
 
+def check_fits(audio: Audio, text: str, lang: str, *,
+               letter_names: LetterNames | None = None) -> tuple[tuple[float, float], float]:
+    """The speech span of ``audio`` and the espeak-ng speaking rate that makes ``text`` as long
+    as it, after checking that ``text`` can be the transcript of ``audio``.
+
+    Raises
+    ------
+    TextError, PronunciationError
+        From the front end.
+    AlignmentError
+        Audio too short or silent, or a transcript that cannot fit it (both durations).
+    """
+    samples = analysis_samples(audio)
+    if len(samples) < VOICED_RUN * HOP_SECONDS * SAMPLE_RATE:
+        raise AlignmentError("the audio is too short to hold speech", audio.path)
+    span = voiced_span(samples, SAMPLE_RATE, audio.path)
+    rate = _matching_rate(text, get_language(lang).code, span[1] - span[0], audio.path,
+                          letter_names)
+    return span, rate
+
+
 def dtw_align(
     audio: Audio,
     text: str,
@@ -306,12 +327,8 @@ def dtw_align(
     """
     inventory = get_language(lang)
     samples = analysis_samples(audio)
-    if len(samples) < VOICED_RUN * HOP_SECONDS * SAMPLE_RATE:
-        raise AlignmentError("the audio is too short to hold speech", audio.path)
-    real_span = voiced_span(samples, SAMPLE_RATE, audio.path)
+    real_span, rate = check_fits(audio, text, inventory.code, letter_names=letter_names)
     total = len(samples) / SAMPLE_RATE
-    rate = _matching_rate(text, inventory.code, real_span[1] - real_span[0], audio.path,
-                          letter_names)
     real_mel = mel_energies(samples, SAMPLE_RATE)
     real_speech = np.zeros(len(real_mel), bool)
     real_speech[round(real_span[0] / HOP_SECONDS):round(real_span[1] / HOP_SECONDS)] = True
@@ -380,6 +397,7 @@ __all__ = [
     "PAUSE_REACH",
     "PAUSE_WEIGHT",
     "RATE_TOLERANCE",
+    "check_fits",
     "dtw_align",
     "dtw_path",
     "frame_map",

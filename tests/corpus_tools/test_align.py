@@ -139,9 +139,10 @@ def test_read_transcript(tmp_path):
 
 
 def test_aligns_synthetic_speech_to_its_own_times(synthetic_recording):
+    """The DTW against espeak-ng (and its adaptation) on espeak-ng's own speech."""
     path, text, truth, duration = synthetic_recording
     for adapt, tolerance, share in ((False, 0.02, 1.0), (True, 0.03, 0.9)):
-        result = aligner.align(path, text, "en", adapt=adapt)
+        result = aligner.align(path, text, "en", adapt=adapt, first_pass="dtw")
         assert result.labels == truth.labels
         _check_tiling(result, duration)
         errors = np.array([r.start - t.start for r, t in zip(result.units[1:], truth.units[1:],
@@ -175,11 +176,42 @@ def test_grid_word_boundaries_beat_the_even_baseline():
     assert np.mean(ours <= 0.04 + 1e-6) >= 0.5
 
 
+def test_pocketsphinx_first_pass_beats_the_dtw_on_single_clips():
+    """English single clips: PocketSphinx's en-us model (the default first pass) against the
+    DTW against espeak-ng with its adaptation to the one clip."""
+    _need(GRID / "video")
+    pytest.importorskip("pocketsphinx")
+    shares = {}
+    for first_pass in ("sphinx", "dtw"):
+        errors = []
+        for name in GRID_CLIPS:
+            words = _grid_words(name)
+            text = " ".join(w for *_, w in words)
+            result = aligner.align(GRID / "video" / f"{name}.mpg", text, "en",
+                                   letter_names=GRID_LETTER_NAMES, first_pass=first_pass)
+            _check_tiling(result, result.end)
+            assert [w.text for w in result.words] == [w for *_, w in words]
+            errors += [x for (start, end, _), word in zip(words, result.words, strict=True)
+                       for x in (word.start - start, word.end - end)]
+        shares[first_pass] = np.mean(np.abs(errors) <= 0.04 + 1e-6)
+    assert shares["sphinx"] >= 0.75 and shares["sphinx"] > shares["dtw"] + 0.05, shares
+
+
+def test_sphinx_align_returns_none_for_phones_it_cannot_align():
+    """A template whose words have no phones gives None (the caller falls back to the DTW)."""
+    from unitsel.text.utterance import Utterance, Word
+
+    pytest.importorskip("pocketsphinx")
+    empty = Utterance("en", (Utterance.make_unit("en", "sil", 0.0, 1.0),), (Word("x", 0, 1),))
+    audio = aligner.Audio(np.zeros(16000, np.float32), 16000, "silence")
+    assert aligner.sphinx_align(audio, empty) is None
+
+
 def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
     """Ten held-out GRID clips (every 10th in sorted order, README "Results") joined into one
     30 s recording, the transcript without punctuation: the pauses between the sentences are
     found from the audio, not swallowed by the sentences' last words (36.7 % of the word
-    boundaries within 40 ms before; the issue's goal, 85 %, is not reached yet)."""
+    boundaries within 40 ms before; PocketSphinx's first pass 87.5 %, the DTW's 71.7 %)."""
     _need(GRID / "video")
     names = sorted(p.stem for p in (GRID / "align").glob("*.align"))[::10][:10]
     pieces, truth, texts, offset = [], [], [], 0.0
@@ -196,7 +228,7 @@ def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
     _check_tiling(result, joined.duration)
     errors = [x for (start, end), word in zip(truth, result.words, strict=True)
               for x in (word.start - start, word.end - end)]
-    assert np.mean(np.abs(errors) <= 0.04 + 1e-6) >= 0.65
+    assert np.mean(np.abs(errors) <= 0.04 + 1e-6) >= 0.85
     inner_pauses = [u for u in result.units[1:-1] if u.label == "sil" and u.duration > 0.3]
     assert len(inner_pauses) >= len(names) - 1
 
@@ -207,8 +239,10 @@ def test_grid_clips_aligned_together_adapt_better():
     for name in GRID_CLIPS:
         pairs.append((GRID / "video" / f"{name}.mpg",
                       " ".join(w for *_, w in _grid_words(name))))
-    alone = aligner.align_many(pairs, "en", letter_names=GRID_LETTER_NAMES, adapt=False)
-    together = aligner.align_many(pairs, "en", letter_names=GRID_LETTER_NAMES)
+    alone = aligner.align_many(pairs, "en", letter_names=GRID_LETTER_NAMES, adapt=False,
+                               first_pass="dtw")
+    together = aligner.align_many(pairs, "en", letter_names=GRID_LETTER_NAMES,
+                                  first_pass="dtw")
 
     def within(results):
         errors = []

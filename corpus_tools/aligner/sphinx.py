@@ -1,0 +1,150 @@
+"""Stage 1 for English: PocketSphinx's forced alignment with its en-us model (DESIGN.md §8).
+
+The ``pocketsphinx`` wheel ships CMU's speaker-independent en-us acoustic model (the one
+Rhubarb Lip Sync uses) and aligns a word sequence to speech, inserting an optional silence
+between every two words. Our units are CMU's phones, so each word is given to it with the
+pronunciation of our front end (a dictionary of the transcript's words only) and its phone
+times are our units' times (:func:`sphinx_align`). Its pauses between words become ``sil``
+units when they last at least :data:`SPHINX_MIN_PAUSE`; shorter ones go to the next word
+(a stop's closure). A pause of the audio (:func:`~corpus_tools.aligner.features.pause_frames`)
+that a word swallowed goes to the nearest word boundary
+(:func:`~corpus_tools.aligner.dtw.place_pauses`).
+
+Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 85 % of the word
+boundaries within 40 ms each clip alone, against 65 % for the DTW against espeak-ng.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from corpus_tools.aligner.dtw import pause_runs, place_pauses
+from corpus_tools.aligner.features import (
+    SAMPLE_RATE,
+    Audio,
+    analysis_samples,
+    mel_energies,
+    pause_frames,
+)
+from corpus_tools.aligner.transcript import retime, tidy_bounds
+from unitsel.text.inventory import SIL
+from unitsel.text.utterance import TimedUnit, Utterance
+
+#: PocketSphinx's frame step (s).
+SPHINX_HOP_SECONDS = 0.01
+#: A pause between words shorter than this (s) is given to the next word.
+SPHINX_MIN_PAUSE = 0.05
+
+
+def sphinx_available() -> bool:
+    """Whether the ``pocketsphinx`` package (and its en-us model) can be imported."""
+    try:
+        import pocketsphinx  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _word_phones(template: Utterance) -> list[list[TimedUnit]]:
+    """The template's units of each word, in order (``sil`` units left out)."""
+    phones: list[list[TimedUnit]] = [[] for _ in template.words]
+    for unit in template.units:
+        if unit.word is not None and unit.label != SIL:
+            phones[unit.word].append(unit)
+    return phones
+
+
+def _decode(samples: np.ndarray, words: list[str], dictionary: dict[str, str]):
+    """PocketSphinx's phone alignment of ``words`` (entries: word, then its phones), or
+    None when it finds no alignment."""
+    import pocketsphinx
+
+    pocketsphinx.set_loglevel("FATAL")
+    with tempfile.TemporaryDirectory(prefix="unitsel-sphinx-") as folder:
+        path = Path(folder) / "words.dict"
+        path.write_text("".join(f"{w} {p}\n" for w, p in dictionary.items()))
+        decoder = pocketsphinx.Decoder(samprate=SAMPLE_RATE, dict=str(path), lm=None,
+                                       bestpath=False, loglevel="FATAL")
+    pcm = (np.clip(samples, -1.0, 1.0) * 32767).astype("<i2").tobytes()
+    decoder.set_align_text(" ".join(words))
+    for second_pass in (False, True):
+        if second_pass:
+            decoder.set_alignment()
+        decoder.start_utt()
+        decoder.process_raw(pcm, full_utt=True)
+        decoder.end_utt()
+        if not second_pass and decoder.hyp() is None:  # (hyp() of the second pass crashes)
+            return None
+    alignment = decoder.get_alignment()
+    if alignment is None:
+        return None
+    return [(word.name, word.start, word.duration,
+             [(phone.name, phone.start, phone.duration) for phone in word])
+            for word in alignment]
+
+
+def sphinx_align(audio: Audio, template: Utterance) -> Utterance | None:
+    """Align ``template``'s units (English, CMU phones) to ``audio`` with PocketSphinx.
+
+    Parameters
+    ----------
+    audio : Audio
+    template : Utterance
+        The target units and words of the transcript (their times are replaced).
+
+    Returns
+    -------
+    Utterance or None
+        The template's units (pauses between words as ``sil`` units where PocketSphinx
+        found them, ``sil`` at both ends) tiling the audio; None when PocketSphinx finds no
+        alignment, or one whose phones are not the template's.
+    """
+    samples = analysis_samples(audio)
+    total = len(samples) / SAMPLE_RATE
+    phones = _word_phones(template)
+    if not all(phones):
+        return None
+    names = [f"w{k}" for k in range(len(phones))]
+    dictionary = {name: " ".join(u.label for u in units)
+                  for name, units in zip(names, phones, strict=True)}
+    entries = _decode(samples, names, dictionary)
+    if entries is None:
+        return None
+    sil = next(u for u in template.units if u.label == SIL)
+    units: list[TimedUnit] = [sil]
+    starts: list[float] = [0.0]
+    spoken = 0
+    for name, start, duration, word_phones in entries:
+        seconds = start * SPHINX_HOP_SECONDS
+        if name not in dictionary:  # <s>, </s>, <sil>, noise: a pause
+            if spoken and duration * SPHINX_HOP_SECONDS >= SPHINX_MIN_PAUSE:
+                units.append(sil)
+                starts.append(seconds)
+            continue
+        k = names.index(name) if spoken >= len(names) or names[spoken] != name else spoken
+        if k != spoken or [p for p, *_ in word_phones] != [u.label for u in phones[k]]:
+            return None
+        for unit, (_, phone_start, _) in zip(phones[k], word_phones, strict=True):
+            units.append(unit)
+            starts.append(phone_start * SPHINX_HOP_SECONDS)
+        spoken += 1
+        end = (start + duration) * SPHINX_HOP_SECONDS
+    if spoken != len(names):
+        return None
+    if units[-1].label == SIL:  # a pause after the last word is the closing silence
+        units.pop()
+        starts.pop()
+    units.append(sil)
+    starts.append(end)
+    result = Utterance(template.language, tuple(units), template.words, template.source)
+    # pauses of the audio that it let a word swallow (its silence model misses some quiet)
+    mel = mel_energies(samples, SAMPLE_RATE)
+    result, bounds = place_pauses(result, np.append(starts, total),
+                                  pause_runs(pause_frames(mel), (starts[1], end)))
+    return retime(result, tidy_bounds(bounds, total), audio.path)
+
+
+__all__ = ["SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "sphinx_align", "sphinx_available"]
