@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from corpus_tools.aligner.chunks import LONG_RECORDING_SECONDS, align_in_chunks
 from corpus_tools.aligner.dtw import check_fits, dtw_align
 from corpus_tools.aligner.features import (
     SAMPLE_RATE,
@@ -93,13 +94,16 @@ def align_audio(
     first, kept, by_dtw = [], [], []
     for n, (audio, text, source) in enumerate(zip(audios, texts, sources, strict=True)):
         try:
-            aligned = None
-            if use_sphinx:
+            aligned = rough = None
+            if use_sphinx and audio.duration > LONG_RECORDING_SECONDS:
+                rough = dtw_align(audio, text, lang, letter_names=letter_names)
+                aligned = align_in_chunks(audio, rough)
+            elif use_sphinx:
                 check_fits(audio, text, lang, letter_names=letter_names)
                 aligned = sphinx_align(audio, target_units(text, lang,
                                                            letter_names=letter_names))
             if aligned is None:
-                aligned = dtw_align(audio, text, lang, letter_names=letter_names)
+                aligned = rough or dtw_align(audio, text, lang, letter_names=letter_names)
                 by_dtw.append(len(first))
             first.append(aligned)
             kept.append(n)

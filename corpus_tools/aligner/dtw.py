@@ -53,6 +53,8 @@ EDGE_MARGIN = 0.25
 #: Sakoe–Chiba band half-width: this fraction of the longer sequence, at least BAND_MIN_FRAMES.
 BAND_FRACTION = 0.15
 BAND_MIN_FRAMES = 150
+#: ... and at most this many frames (60 s), so that a long recording costs linear time.
+BAND_MAX_FRAMES = 6000
 #: Weight of a diagonal step's cost: 1 makes a diagonal move cheaper than a horizontal plus a
 #: vertical one, which keeps the path near the diagonal where the features are ambiguous.
 DIAGONAL_WEIGHT = 1.0
@@ -172,11 +174,11 @@ def dtw_path(x: np.ndarray, y: np.ndarray, y_pause: np.ndarray | None = None
     """Warping path between feature sequences ``x`` (n, d) and ``y`` (m, d).
 
     A Sakoe–Chiba band of ±max(:data:`BAND_MIN_FRAMES`, :data:`BAND_FRACTION` · max(n, m))
-    frames around the diagonal scaled by m / n; above :data:`MAX_DIRECT_CELLS` cells, coarse to
-    fine (see the module docstring). ``y_pause`` (bool per ``y`` frame) marks pauses of the
-    recording: an ``x`` frame holds through them at :data:`PAUSE_WEIGHT` of the cost, so a
-    pause the transcript does not mark is passed over between two words rather than swallowed
-    by one.
+    frames (at most :data:`BAND_MAX_FRAMES`) around the diagonal scaled by m / n; above
+    :data:`MAX_DIRECT_CELLS` cells, coarse to fine (see the module docstring). ``y_pause``
+    (bool per ``y`` frame) marks pauses of the recording: an ``x`` frame holds through them
+    at :data:`PAUSE_WEIGHT` of the cost, so a pause the transcript does not mark is passed
+    over between two words rather than swallowed by one.
 
     Returns
     -------
@@ -186,7 +188,7 @@ def dtw_path(x: np.ndarray, y: np.ndarray, y_pause: np.ndarray | None = None
     x, y = _unit_rows(x), _unit_rows(y)
     n, m = len(x), len(y)
     weight = np.ones(m) if y_pause is None else np.where(y_pause[:m], PAUSE_WEIGHT, 1.0)
-    radius = max(BAND_MIN_FRAMES, round(BAND_FRACTION * max(n, m)))
+    radius = max(BAND_MIN_FRAMES, min(BAND_MAX_FRAMES, round(BAND_FRACTION * max(n, m))))
     if n * min(m, 2 * radius + 1) <= MAX_DIRECT_CELLS:
         lo, hi = _band(n, m, radius)
         return _windowed_dtw(x, y, lo, hi, DIAGONAL_WEIGHT, weight)
@@ -387,6 +389,7 @@ def place_pauses(template: Utterance, bounds: np.ndarray, runs: Sequence[tuple[f
 
 __all__ = [
     "BAND_FRACTION",
+    "BAND_MAX_FRAMES",
     "BAND_MIN_FRAMES",
     "COARSE_FACTOR",
     "DIAGONAL_WEIGHT",

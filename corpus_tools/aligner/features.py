@@ -35,6 +35,8 @@ WINDOW_SECONDS = 0.025
 N_FFT = 512
 N_MELS = 40
 N_CEPSTRA = 13  # c0..c12
+#: Frames whose spectra are computed at a time (a long recording's are not all held at once).
+MEL_BLOCK_FRAMES = 4096
 MEL_LOW_HZ, MEL_HIGH_HZ = 60.0, 7600.0
 #: Mel energies are floored this far below the loudest band of the signal (dB).
 MEL_FLOOR_DB = 60.0
@@ -181,10 +183,14 @@ def mel_energies(samples: np.ndarray, sample_rate: int = SAMPLE_RATE,
     """
     x = np.asarray(samples, np.float32)
     emphasised = np.append(x[:1], x[1:] - 0.97 * x[:-1]).astype(np.float32)
-    frames = _frames(emphasised, sample_rate, hop_seconds) * np.hamming(
-        round(WINDOW_SECONDS * sample_rate))
-    power = np.abs(rfft(frames, n=N_FFT, axis=1)) ** 2
-    return power @ mel_filterbank(sample_rate).T
+    frames = _frames(emphasised, sample_rate, hop_seconds)
+    window = np.hamming(round(WINDOW_SECONDS * sample_rate))
+    bank = mel_filterbank(sample_rate).T
+    out = np.empty((len(frames), bank.shape[1]))
+    for a in range(0, len(frames), MEL_BLOCK_FRAMES):  # in blocks: memory stays small
+        power = np.abs(rfft(frames[a:a + MEL_BLOCK_FRAMES] * window, n=N_FFT, axis=1)) ** 2
+        out[a:a + MEL_BLOCK_FRAMES] = power @ bank
+    return out
 
 
 def cepstra(energies: np.ndarray) -> np.ndarray:

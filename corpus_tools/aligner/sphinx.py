@@ -82,11 +82,17 @@ def _decode(samples: np.ndarray, words: list[str], dictionary: dict[str, str]):
     if alignment is None:
         return None
     return [(word.name, word.start, word.duration,
-             [(phone.name, phone.start, phone.duration) for phone in word])
+             [(phone.name, phone.start, phone.duration) for phone in word], word.score)
             for word in alignment]
 
 
 def sphinx_align(audio: Audio, template: Utterance) -> Utterance | None:
+    """Align ``template``'s units to ``audio`` with PocketSphinx (:func:`sphinx_score`
+    without the score)."""
+    return sphinx_score(audio, template)[0]
+
+
+def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, float]:
     """Align ``template``'s units (English, CMU phones) to ``audio`` with PocketSphinx.
 
     Parameters
@@ -101,23 +107,26 @@ def sphinx_align(audio: Audio, template: Utterance) -> Utterance | None:
         The template's units (pauses between words as ``sil`` units where PocketSphinx
         found them, ``sil`` at both ends) tiling the audio; None when PocketSphinx finds no
         alignment, or one whose phones are not the template's.
+    float
+        Its acoustic log-likelihood (-inf for None): comparable between templates on the
+        same audio.
     """
     samples = analysis_samples(audio)
     total = len(samples) / SAMPLE_RATE
     phones = _word_phones(template)
     if not all(phones):
-        return None
+        return None, -np.inf
     names = [f"w{k}" for k in range(len(phones))]
     dictionary = {name: " ".join(u.label for u in units)
                   for name, units in zip(names, phones, strict=True)}
     entries = _decode(samples, names, dictionary)
     if entries is None:
-        return None
+        return None, -np.inf
     sil = next(u for u in template.units if u.label == SIL)
     units: list[TimedUnit] = [sil]
     starts: list[float] = [0.0]
     spoken = 0
-    for name, start, duration, word_phones in entries:
+    for name, start, duration, word_phones, _ in entries:
         seconds = start * SPHINX_HOP_SECONDS
         if name not in dictionary:  # <s>, </s>, <sil>, noise: a pause
             if spoken and duration * SPHINX_HOP_SECONDS >= SPHINX_MIN_PAUSE:
@@ -126,14 +135,14 @@ def sphinx_align(audio: Audio, template: Utterance) -> Utterance | None:
             continue
         k = names.index(name) if spoken >= len(names) or names[spoken] != name else spoken
         if k != spoken or [p for p, *_ in word_phones] != [u.label for u in phones[k]]:
-            return None
+            return None, -np.inf
         for unit, (_, phone_start, _) in zip(phones[k], word_phones, strict=True):
             units.append(unit)
             starts.append(phone_start * SPHINX_HOP_SECONDS)
         spoken += 1
         end = (start + duration) * SPHINX_HOP_SECONDS
     if spoken != len(names):
-        return None
+        return None, -np.inf
     if units[-1].label == SIL:  # a pause after the last word is the closing silence
         units.pop()
         starts.pop()
@@ -144,7 +153,9 @@ def sphinx_align(audio: Audio, template: Utterance) -> Utterance | None:
     mel = mel_energies(samples, SAMPLE_RATE)
     result, bounds = place_pauses(result, np.append(starts, total),
                                   pause_runs(pause_frames(mel), (starts[1], end)))
-    return retime(result, tidy_bounds(bounds, total), audio.path)
+    score = float(sum(entry[-1] for entry in entries))
+    return retime(result, tidy_bounds(bounds, total), audio.path), score
 
 
-__all__ = ["SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "sphinx_align", "sphinx_available"]
+__all__ = ["SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "sphinx_align", "sphinx_available",
+           "sphinx_score"]

@@ -387,3 +387,54 @@ def test_registered_command_prints_one_line_and_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 2
     assert err.count("\n") == 1 and "nothere.wav" in err and "Traceback" not in err
+
+
+def test_chunk_cuts_fall_in_long_pauses_once_a_chunk_is_long_enough():
+    from corpus_tools.aligner.chunks import CUT_PAUSE_SECONDS, chunk_cuts
+    from unitsel.text.utterance import Utterance
+
+    labels, t = [("sil", 0.0, 0.5)], 0.5
+    for k in range(12):  # 12 "sentences" of 4 s, pauses of 0.2 s and (every 3rd) 1 s
+        labels.append(("AA", t, t + 4.0))
+        t += 4.0
+        pause = 1.0 if k % 3 == 2 else 0.2
+        labels.append(("sil", t, t + pause))
+        t += pause
+    rough = Utterance.from_labels("en", labels)
+    cuts = chunk_cuts(rough, chunk_seconds=10.0)
+    assert cuts and all(rough.units[k].label == "sil"
+                        and rough.units[k].duration >= CUT_PAUSE_SECONDS for k in cuts)
+    starts = [0.0] + [rough.units[k].start for k in cuts]
+    assert all(b - a >= 10.0 for a, b in itertools.pairwise(starts))
+
+
+def test_a_long_recording_is_aligned_in_chunks(monkeypatch):
+    """The 29 held-out GRID clips joined (87 s; chunked from 60 s here, from
+    LONG_RECORDING_SECONDS by default), no punctuation: aligned chunk by chunk (30 s), cut at
+    pauses the DTW found (83 % of the word boundaries within 40 ms; 87.5 % in one piece)."""
+    from corpus_tools.aligner import api, chunks
+    from corpus_tools.aligner.chunks import chunk_cuts
+
+    monkeypatch.setattr(api, "LONG_RECORDING_SECONDS", 60.0)
+    monkeypatch.setattr(chunks, "CHUNK_SECONDS", 30.0)
+
+    _need(GRID / "video")
+    pytest.importorskip("pocketsphinx")
+    names = sorted(p.stem for p in (GRID / "align").glob("*.align"))[::10]
+    pieces, truth, texts, offset = [], [], [], 0.0
+    for name in names:
+        audio = aligner.load_audio(GRID / "video" / f"{name}.mpg")
+        words = _grid_words(name)
+        truth += [(start + offset, end + offset) for start, end, _ in words]
+        texts.append(" ".join(w for *_, w in words))
+        pieces.append(audio.samples)
+        offset += audio.duration
+    joined = aligner.Audio(np.concatenate(pieces), audio.sample_rate, "joined GRID clips")
+    text = " ".join(texts)
+    rough = aligner.dtw_align(joined, text, "en", letter_names=GRID_LETTER_NAMES)
+    assert len(chunk_cuts(rough, 30.0)) >= 2
+    result = aligner.align_audio([joined], [text], "en", letter_names=GRID_LETTER_NAMES)[0]
+    _check_tiling(result, joined.duration)
+    errors = [x for (start, end), word in zip(truth, result.words, strict=True)
+              for x in (word.start - start, word.end - end)]
+    assert np.mean(np.abs(errors) <= 0.04 + 1e-6) >= 0.80
