@@ -6,9 +6,9 @@ between every two words. Our units are CMU's phones, so each word is given to it
 pronunciation of our front end (a dictionary of the transcript's words only) and its phone
 times are our units' times (:func:`sphinx_align`). Its pauses between words become ``sil``
 units when they last at least :data:`SPHINX_MIN_PAUSE`; shorter ones go to the next word
-(a stop's closure). A pause of the audio (:func:`~corpus_tools.aligner.features.pause_frames`)
-that a word swallowed goes to the nearest word boundary
-(:func:`~corpus_tools.aligner.dtw.place_pauses`).
+(a stop's closure). Where the transcript marks a pause, one of the audio
+(:func:`~corpus_tools.aligner.features.pause_frames`) that a word swallowed goes to the nearest
+word boundary (:func:`~corpus_tools.aligner.dtw.place_pauses`): the marked pause is preferred.
 
 Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 85 % of the word
 boundaries within 40 ms each clip alone, against 65 % for the DTW against espeak-ng.
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from corpus_tools.aligner.dtw import pause_runs, place_pauses
+from corpus_tools.aligner.dtw import PAUSE_REACH, pause_runs, place_pauses
 from corpus_tools.aligner.features import (
     SAMPLE_RATE,
     Audio,
@@ -126,6 +126,7 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
     units: list[TimedUnit] = [sil]
     starts: list[float] = [0.0]
     spoken = 0
+    word_start: list[int] = []  # index in units of each word's first unit
     for name, start, duration, word_phones, _ in entries:
         seconds = start * SPHINX_HOP_SECONDS
         if name not in dictionary:  # <s>, </s>, <sil>, noise: a pause
@@ -136,6 +137,7 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
         k = names.index(name) if spoken >= len(names) or names[spoken] != name else spoken
         if k != spoken or [p for p, *_ in word_phones] != [u.label for u in phones[k]]:
             return None, -np.inf
+        word_start.append(len(units))
         for unit, (_, phone_start, _) in zip(phones[k], word_phones, strict=True):
             units.append(unit)
             starts.append(phone_start * SPHINX_HOP_SECONDS)
@@ -149,10 +151,17 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
     units.append(sil)
     starts.append(end)
     result = Utterance(template.language, tuple(units), template.words, template.source)
-    # pauses of the audio that it let a word swallow (its silence model misses some quiet)
-    mel = mel_energies(samples, SAMPLE_RATE)
-    result, bounds = place_pauses(result, np.append(starts, total),
-                                  pause_runs(pause_frames(mel), (starts[1], end)))
+    # pauses of the audio that it let a word swallow where the transcript marks one (its
+    # silence model misses some quiet); elsewhere this lowered GRID's figures
+    bounds = np.append(starts, total)
+    marked = [starts[word_start[before.word + 1]]  # where the next word starts
+              for before, unit in zip(template.units[:-2], template.units[1:-1], strict=True)
+              if unit.label == SIL and before.word is not None]
+    if marked:
+        runs = [(a, b) for a, b in pause_runs(pause_frames(mel_energies(samples, SAMPLE_RATE)),
+                                              (starts[1], end))
+                if min(abs(t - min(max(t, a), b)) for t in marked) <= PAUSE_REACH]
+        result, bounds = place_pauses(result, bounds, runs)
     score = float(sum(entry[-1] for entry in entries))
     return retime(result, tidy_bounds(bounds, total), audio.path), score
 

@@ -34,9 +34,11 @@ def add_align_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p = subparsers.add_parser(
         "align",
         help="time-align transcripts to recordings (TextGrid out)",
-        description="Time-align each transcript to the speech of its recording: espeak-ng "
-        "speaks the transcript, dynamic time warping carries its unit boundaries onto the "
-        "recording, and unit models trained on the recordings refine them. Writes words and "
+        description="Time-align each transcript to the speech of its recording. English: "
+        "PocketSphinx's en-us model with our pronunciations (a long recording in chunks). "
+        "Otherwise espeak-ng speaks the transcript, dynamic time warping carries its unit "
+        "boundaries onto the recording, and unit models trained on the recordings refine "
+        "them. Pauses between words are found from the audio. Writes words and "
         "phones tiers in unitsel's unit inventory. Several MEDIA TRANSCRIPT pairs (one "
         "speaker) are aligned together, which adapts better; OUT is then a folder.",
     )
@@ -50,7 +52,8 @@ def add_align_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("--zed", action="store_true",
                    help="English: the one-letter word 'z' is said 'zed' (British, as in GRID)")
     p.add_argument("--no-adapt", action="store_true",
-                   help="skip the speaker adaptation (stage 2): the DTW alignment only")
+                   help="skip the speaker adaptation (stage 2) after the DTW: the DTW "
+                   "alignment only")
     p.set_defaults(run=run_align, command="align")
     return p
 
