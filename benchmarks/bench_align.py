@@ -1,23 +1,35 @@
-"""Evaluation of the built-in aligner (DESIGN.md §8 "Aligner", §9).
+"""Evaluation of the built-in aligner (DESIGN.md §8 "Aligner", §9; issue #14's set-ups).
 
-- **GRID** word boundaries (../shared/data/grid_s1: audio from ``video/NAME.mpg``, transcript =
-  the ``.align`` words without sil/sp, reference = their ``.align`` times): the start and end of
-  every word. Three ways: each clip aligned alone (``align``: DTW + adaptation to that clip), all
-  clips aligned together (``align_many``: the speaker adaptation shared, as for a corpus of one
-  speaker), and the naive baseline (units spread evenly between the start and end of the
-  speech). Also split into inner boundaries and the two speech edges (GRID's alignments often
-  start the first word well before the speech, at lip smacks and breaths).
-- **Mandarin** initial/final boundaries on the two charsiu utterances (transcript from the
-  ``words`` tier, or the ``phones`` tier's pinyin for SSB16240001), each aligned alone.
-- **Speed**: seconds of audio aligned per second, next to the floor it is bounded by (decoding
-  the audio and computing its MFCCs, measured in the same run), and a 60 s recording (GRID
-  clips joined) aligned in one piece.
+**GRID** (../shared/data/grid_s1): audio from ``video/NAME.mpg``, transcript = the ``.align``
+words without sil/sp, reference = their ``.align`` times; the start and end of every word.
+The held-out clips of the documented split (every 10th file in sorted order, README
+"Results"), in four set-ups as a user brings them:
+
+1. one 3 s clip at a time;
+2. 12 clips in one call (the speaker adaptation shared);
+3. one recording of the held-out clips joined (87 s, 29 sentences), transcript with full stops;
+4. the same recording, transcript without punctuation.
+
+Each next to the naive even split (units spread evenly between the start and end of the
+speech) and, from the same run, PocketSphinx alone as a user would run it (its own dictionary,
+GRID's letter names added, word segments); ours both as it runs by default (PocketSphinx's
+phone alignment with our pronunciations, in chunks for a long recording) and with the DTW
+against espeak-ng as its first pass (``first_pass="dtw"``, the aligner without PocketSphinx).
+
+**Mandarin** initial/final boundaries on the two charsiu utterances, each aligned alone, next to
+the naive split (no PocketSphinx model for Mandarin).
+
+**Long recordings**: GRID clips joined into 1, 5 and 10 minutes (all clips, in sorted order),
+each aligned in a fresh process: CPU seconds (the machine may be shared), peak memory (RSS),
+seconds per minute of audio, and the floor (decoding the audio and its MFCCs) measured in the
+same process.
 
 Figures: median absolute boundary error and the share within 40 ms (one video frame at 25 fps).
-Targets: >= 80 % of GRID word boundaries and >= 70 % of the Mandarin boundaries within 40 ms.
+Targets (issue #14): one clip >= 85 %, 12 clips >= 90 %, the joined recording >= 90 % with or
+without punctuation; Mandarin >= 70 %.
 
-    python benchmarks/bench_align.py            # every GRID clip (a few minutes)
-    python benchmarks/bench_align.py --quick    # 30 GRID clips
+    python benchmarks/bench_align.py            # everything (several minutes)
+    python benchmarks/bench_align.py --quick    # no 5- and 10-minute recordings
 
 GRID: M. Cooke, J. Barker, S. Cunningham and X. Shao, "An audio-visual corpus for speech
 perception and automatic speech recognition", J. Acoust. Soc. Am. 120(5), 2421-2424, 2006
@@ -27,28 +39,25 @@ perception and automatic speech recognition", J. Acoust. Soc. Am. 120(5), 2421-2
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from corpus_tools.aligner import (
-    Audio,
-    align_audio,
-    even_alignment,
-    hmm_features,
-    load_audio,
-    mfcc,
-)
+from corpus_tools.aligner import Audio, align_audio, even_alignment, load_audio, mfcc
 from unitsel.alignment import read_alignment
 from unitsel.text.english import GRID_LETTER_NAMES
 from unitsel.text.pinyin import spell
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 WITHIN = 0.040
-TARGET_GRID, TARGET_ZH = 0.80, 0.70
-LONG_SECONDS = 60.0
+HELD_OUT_EVERY = 10
+TOGETHER_CLIPS = 12
+LONG_MINUTES = (1, 5, 10)
 
 
 def grid_words(path: Path) -> list[tuple[float, float, str]]:
@@ -60,21 +69,25 @@ def summary(errors) -> str:
     e = np.abs(np.asarray(errors, float))
     if not len(e):
         return "n/a"
-    return (f"median {np.median(e) * 1000:5.1f} ms, within 40 ms "
-            f"{np.mean(e <= WITHIN + 1e-6) * 100:5.1f} %  (n={len(e)})")
+    return (f"within 40 ms {np.mean(e <= WITHIN + 1e-6) * 100:5.1f} %, median "
+            f"{np.median(e) * 1000:5.1f} ms (n={len(e)})")
 
 
 def share(errors) -> float:
     return float(np.mean(np.abs(np.asarray(errors, float)) <= WITHIN + 1e-6))
 
 
-def word_errors(words, utterance) -> tuple[list[float], list[float]]:
-    """(inner, edge) boundary errors of one clip: every word's start and end."""
+def word_errors(words, timed) -> list[float]:
+    """Start and end errors of every word; ``timed`` is (text, start, end) per word."""
     errors = []
-    for (start, end, text), word in zip(words, utterance.words, strict=True):
-        assert word.text == text, (word.text, text)
-        errors += [word.start - start, word.end - end]
-    return errors[1:-1], [errors[0], errors[-1]]
+    for (start, end, text), (got, got_start, got_end) in zip(words, timed, strict=True):
+        assert got == text, (got, text)
+        errors += [got_start - start, got_end - end]
+    return errors
+
+
+def words_of(utterance) -> list[tuple[str, float, float]]:
+    return [(w.text, w.start, w.end) for w in utterance.words]
 
 
 def timed(fn, *args, **kwargs):
@@ -83,53 +96,120 @@ def timed(fn, *args, **kwargs):
     return out, time.perf_counter() - start
 
 
-def bench_grid(data: Path, n_clips: int | None) -> dict:
-    align_dir, video_dir = data / "grid_s1" / "align", data / "grid_s1" / "video"
-    names = sorted(p.stem for p in align_dir.glob("*.align"))
-    if n_clips:
-        names = names[::max(1, len(names) // n_clips)][:n_clips]
-    print(f"GRID speaker 1: {len(names)} clips")
-    words, texts, audios = [], [], []
-    decode = floor_mfcc = 0.0
-    for name in names:
-        w = grid_words(align_dir / f"{name}.align")
-        audio, seconds = timed(load_audio, video_dir / f"{name}.mpg")
-        _, mfcc_seconds = timed(mfcc, audio.samples)
-        decode += seconds
-        floor_mfcc += mfcc_seconds
-        words.append(w)
-        texts.append(" ".join(t for *_, t in w))
-        audios.append(audio)
-    total_audio = sum(a.duration for a in audios)
+# --- PocketSphinx alone, as a user runs it ---------------------------------------------------
 
-    alone, alone_seconds = [], 0.0
-    for audio, text in zip(audios, texts, strict=True):
-        result, seconds = timed(align_audio, [audio], [text], "en",
-                                letter_names=GRID_LETTER_NAMES)
-        alone.append(result[0])
-        alone_seconds += seconds
-    together, together_seconds = timed(align_audio, audios, texts, "en",
-                                       letter_names=GRID_LETTER_NAMES)
-    baseline = [even_alignment(a, t, "en", letter_names=GRID_LETTER_NAMES)
-                for a, t in zip(audios, texts, strict=True)]
 
-    rows = {}
-    for label, results in (("aligned together", together), ("each clip alone", alone),
-                           ("naive baseline", baseline)):
-        inner, edge = [], []
-        for w, utterance in zip(words, results, strict=True):
-            i, e = word_errors(w, utterance)
-            inner += i
-            edge += e
-        rows[label] = inner + edge
-        print(f"  {label:17s} all: {summary(inner + edge)}")
-        print(f"  {'':17s} inner: {summary(inner)} | speech edges: {summary(edge)}")
-    print(f"  target: >= {TARGET_GRID:.0%} within 40 ms -> aligned together "
-          f"{share(rows['aligned together']):.1%}, each clip alone "
-          f"{share(rows['each clip alone']):.1%}")
-    return {"audio": total_audio, "decode": decode, "mfcc": floor_mfcc,
-            "alone": alone_seconds, "together": together_seconds, "audios": audios,
-            "texts": texts}
+class PlainSphinx:
+    """PocketSphinx 5 with its en-us model and dictionary (GRID's letter names replacing the
+    letters' entries), word segments of ``set_align_text``: the anchor of issue #14."""
+
+    def __init__(self) -> None:
+        import pocketsphinx
+
+        pocketsphinx.set_loglevel("FATAL")
+        dictionary = Path(pocketsphinx.get_model_path("en-us/cmudict-en-us.dict"))
+        lines = [line for line in dictionary.read_text().splitlines(keepends=True)
+                 if line.split()[0].split("(")[0] not in GRID_LETTER_NAMES]
+        lines += [f"{k} {' '.join(v)}\n" for k, v in GRID_LETTER_NAMES.items()]
+        with tempfile.TemporaryDirectory(prefix="bench-sphinx-") as folder:
+            path = Path(folder) / "grid.dict"
+            path.write_text("".join(lines))
+            self.decoder = pocketsphinx.Decoder(samprate=16000, bestpath=False,
+                                                dict=str(path), loglevel="FATAL")
+
+    def align(self, audio: Audio, text: str) -> list[tuple[str, float, float]]:
+        pcm = (np.clip(audio.samples, -1, 1) * 32767).astype("<i2").tobytes()
+        self.decoder.set_align_text(text)
+        self.decoder.start_utt()
+        self.decoder.process_raw(pcm, full_utt=True)
+        self.decoder.end_utt()
+        return [(s.word.split("(")[0], s.start_frame / 100, (s.end_frame + 1) / 100)
+                for s in self.decoder.seg() if s.word[0] not in "<[+"]  # white(2) is white
+
+
+# --- GRID set-ups -----------------------------------------------------------------------------
+
+
+def held_out(data: Path) -> list[str]:
+    names = sorted(p.stem for p in (data / "grid_s1" / "align").glob("*.align"))
+    return names[::HELD_OUT_EVERY]
+
+
+def joined(audios: list[Audio], words: list[list]) -> tuple[Audio, list]:
+    """One recording of the clips end to end, and their words on its clock."""
+    shifted, offset = [], 0.0
+    for audio, w in zip(audios, words, strict=True):
+        shifted += [(s + offset, e + offset, t) for s, e, t in w]
+        offset += audio.duration
+    samples = np.concatenate([a.samples for a in audios])
+    return Audio(samples, audios[0].sample_rate, "joined GRID clips"), shifted
+
+
+def bench_grid(data: Path) -> None:
+    names = held_out(data)
+    words = [grid_words(data / "grid_s1" / "align" / f"{n}.align") for n in names]
+    audios = [load_audio(data / "grid_s1" / "video" / f"{n}.mpg") for n in names]
+    texts = [" ".join(t for *_, t in w) for w in words]
+    sphinx = PlainSphinx()
+    en = {"letter_names": GRID_LETTER_NAMES}
+    print(f"GRID speaker 1, {len(names)} held-out clips (every {HELD_OUT_EVERY}th in sorted "
+          "order); word starts and ends against GRID's alignments")
+
+    def row(label: str, errors: list[float], seconds: float | None = None) -> None:
+        speed = "" if seconds is None else f"  [{seconds:.1f} s]"
+        print(f"    {label:34s} {summary(errors)}{speed}")
+
+    # 1. one clip at a time
+    print("  1. one 3 s clip at a time")
+    for label, first_pass in (("aligner (default)", "auto"), ("aligner, DTW first pass", "dtw")):
+        errors, seconds = [], 0.0
+        for audio, text, w in zip(audios, texts, words, strict=True):
+            result, s = timed(align_audio, [audio], [text], "en", first_pass=first_pass, **en)
+            errors += word_errors(w, words_of(result[0]))
+            seconds += s
+        row(label, errors, seconds)
+    errors, seconds = [], 0.0
+    for audio, text, w in zip(audios, texts, words, strict=True):
+        segments, s = timed(sphinx.align, audio, text)
+        errors += word_errors(w, segments)
+        seconds += s
+    row("PocketSphinx alone", errors, seconds)
+    errors = []
+    for audio, text, w in zip(audios, texts, words, strict=True):
+        errors += word_errors(w, words_of(even_alignment(audio, text, "en", **en)))
+    row("naive even split", errors)
+
+    # 2. twelve clips in one call
+    k = TOGETHER_CLIPS
+    print(f"  2. {k} clips in one call")
+    for label, first_pass in (("aligner (default)", "auto"), ("aligner, DTW first pass", "dtw")):
+        results, seconds = timed(align_audio, audios[:k], texts[:k], "en",
+                                 first_pass=first_pass, **en)
+        errors = [x for w, r in zip(words[:k], results, strict=True)
+                  for x in word_errors(w, words_of(r))]
+        row(label, errors, seconds)
+    errors = [x for a, t, w in zip(audios[:k], texts[:k], words[:k], strict=True)
+              for x in word_errors(w, words_of(align_audio([a], [t], "en", **en)[0]))]
+    row("aligner, the same clips one by one", errors)
+
+    # 3, 4. one recording, with and without full stops
+    recording, reference = joined(audios, words)
+    for n, (what, text) in enumerate((("with full stops", ". ".join(texts) + "."),
+                                      ("without punctuation", " ".join(texts))), start=3):
+        print(f"  {n}. one {recording.duration:.0f} s recording of {len(names)} sentences, "
+              f"transcript {what}")
+        for label, first_pass in (("aligner (default)", "auto"),
+                                  ("aligner, DTW first pass", "dtw")):
+            result, seconds = timed(align_audio, [recording], [text], "en",
+                                    first_pass=first_pass, **en)
+            row(label, word_errors(reference, words_of(result[0])), seconds)
+        segments, seconds = timed(sphinx.align, recording, " ".join(texts))
+        row("PocketSphinx alone", word_errors(reference, segments), seconds)
+        row("naive even split", word_errors(
+            reference, words_of(even_alignment(recording, text, "en", **en))))
+
+
+# --- Mandarin ---------------------------------------------------------------------------------
 
 
 def charsiu_transcript(reference) -> str:
@@ -157,72 +237,89 @@ def bench_mandarin(data: Path) -> None:
         audio = load_audio(folder / f"{grid.stem}_16k.wav")
         result = align_audio([audio], [text], "zh")[0]
         baseline = even_alignment(audio, text, "zh")
-        if result.labels != reference.labels:
+        spoken = [u for u in result.units if u.label != "sil"]  # pauses it found left out
+        ref = [u for u in reference.units if u.label != "sil"]
+        even = [u for u in baseline.units if u.label != "sil"]
+        if [u.label for u in spoken] != [u.label for u in ref]:
             print(f"  {grid.stem}: our units differ from the reference's; skipped")
             continue
-        mine, even = [], []
-        for ref, a, b in zip(reference.units, result.units, baseline.units, strict=True):
-            if ref.label != "sil":
-                mine += [a.start - ref.start, a.end - ref.end]
-                even += [b.start - ref.start, b.end - ref.end]
+        mine = [x for r, a in zip(ref, spoken, strict=True)
+                for x in (a.start - r.start, a.end - r.end)]
+        flat = [x for r, b in zip(ref, even, strict=True)
+                for x in (b.start - r.start, b.end - r.end)]
         print(f"  {grid.stem} {text}: {summary(mine)}")
         ours += mine
-        naive += even
-    print(f"  {'aligner':17s} {summary(ours)}")
-    print(f"  {'naive baseline':17s} {summary(naive)}")
-    print(f"  target: >= {TARGET_ZH:.0%} within 40 ms -> {share(ours):.1%}")
+        naive += flat
+    print(f"    {'aligner':34s} {summary(ours)}")
+    print(f"    {'naive even split':34s} {summary(naive)}")
 
 
-def bench_speed(grid: dict) -> None:
-    audio, floor = grid["audio"], grid["decode"] + grid["mfcc"]
-    print("Speed (seconds of audio per second of work)")
-    print(f"  floor (decode + MFCCs):       {audio / floor:7.1f} x real time")
-    for label, seconds in (("aligner, each clip alone", grid["alone"] + grid["decode"]),
-                           ("aligner, clips together", grid["together"] + grid["decode"])):
-        print(f"  {label + ':':29s} {audio / seconds:7.1f} x real time "
-              f"({seconds / floor:.1f} x the floor)")
-    # one long recording: GRID clips joined into LONG_SECONDS
-    pieces, texts, length = [], [], 0.0
-    for a, t in zip(grid["audios"], grid["texts"], strict=True):
-        if length >= LONG_SECONDS:
+# --- long recordings --------------------------------------------------------------------------
+
+
+def long_recording(data: Path, minutes: float) -> dict:
+    """Align GRID clips joined into ``minutes`` (in this process) and measure it."""
+    import resource
+
+    names = sorted(p.stem for p in (data / "grid_s1" / "align").glob("*.align"))
+    audios, words, seconds = [], [], 0.0
+    start = time.process_time()  # CPU time: the machine's other work does not count
+    for name in names:
+        if seconds >= minutes * 60:
             break
-        pieces.append(a.samples)
-        texts.append(t)
-        length += a.duration
-    if length < LONG_SECONDS * 0.9:
-        return
-    long_audio = Audio(np.concatenate(pieces), grid["audios"][0].sample_rate, "joined GRID")
-    text = ". ".join(texts) + "."
-    _, dtw_seconds = timed(align_audio, [long_audio], [text], "en",
-                           letter_names=GRID_LETTER_NAMES, adapt=False)
-    _, all_seconds = timed(align_audio, [long_audio], [text], "en",
-                           letter_names=GRID_LETTER_NAMES)
-    _, features_seconds = timed(hmm_features, long_audio.samples)
-    print(f"  one {length:.0f} s recording: {all_seconds:.2f} s ({dtw_seconds:.2f} s DTW stage, "
-          f"{features_seconds:.2f} s of it HMM features), {length / all_seconds:.1f} x real time")
+        audios.append(load_audio(data / "grid_s1" / "video" / f"{name}.mpg"))
+        words.append(grid_words(data / "grid_s1" / "align" / f"{name}.align"))
+        seconds += audios[-1].duration
+    recording, reference = joined(audios, words)
+    mfcc(recording.samples)
+    floor = time.process_time() - start
+    text = " ".join(t for w in words for *_, t in w)
+    start = time.process_time()
+    result = align_audio([recording], [text], "en", letter_names=GRID_LETTER_NAMES)
+    aligned = time.process_time() - start
+    return {"seconds": recording.duration, "align": aligned, "floor": floor,
+            "share": share(word_errors(reference, words_of(result[0]))),
+            "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def bench_long(data: Path, minutes: tuple[float, ...]) -> None:
+    print("Long recordings (GRID clips joined, transcript without punctuation), each in a "
+          "fresh process")
+    for m in minutes:
+        out = subprocess.run([sys.executable, __file__, "--data", str(data), "--long-one",
+                              str(m)], capture_output=True, text=True, check=True)
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        print(f"  {r['seconds'] / 60:4.1f} min: {r['align']:6.1f} s of CPU "
+              f"({r['align'] / (r['seconds'] / 60):4.1f} s per minute of audio; floor, decode + "
+              f"MFCCs: {r['floor']:.1f} s, ratio {r['align'] / r['floor']:.1f}), peak RSS "
+              f"{r['rss_mb']:.0f} MB, {r['share'] * 100:.1f} % within 40 ms")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="30 GRID clips instead of all")
-    parser.add_argument("--clips", type=int, default=None, help="number of GRID clips")
+    parser.add_argument("--quick", action="store_true",
+                        help=f"long recordings of {LONG_MINUTES[0]} minute only")
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA,
                         help=f"the shared data folder (default {DEFAULT_DATA})")
+    parser.add_argument("--long-one", type=float, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if not (args.data / "grid_s1").is_dir() or not (args.data / "charsiu_zh").is_dir():
         print(f"bench_align: the test data is not at {args.data}; give --data", file=sys.stderr)
         return 2
-    n_clips = args.clips or (30 if args.quick else None)
+    if args.long_one is not None:
+        print(json.dumps(long_recording(args.data, args.long_one)))
+        return 0
     # compile the numba kernels outside the timings
-    first = sorted((args.data / "grid_s1" / "align").glob("*.align"))[0]
-    align_audio([load_audio(args.data / "grid_s1" / "video" / f"{first.stem}.mpg")],
-                [" ".join(w for *_, w in grid_words(first))], "en",
-                letter_names=GRID_LETTER_NAMES)
-    grid = bench_grid(args.data, n_clips)
+    first = held_out(args.data)[0]
+    align_audio([load_audio(args.data / "grid_s1" / "video" / f"{first}.mpg")],
+                [" ".join(w for *_, w in grid_words(args.data / "grid_s1" / "align"
+                                                     / f"{first}.align"))], "en",
+                letter_names=GRID_LETTER_NAMES, first_pass="dtw")
+    bench_grid(args.data)
     print()
     bench_mandarin(args.data)
     print()
-    bench_speed(grid)
+    bench_long(args.data, LONG_MINUTES[:1] if args.quick else LONG_MINUTES)
     print()
     print("GRID: Cooke, Barker, Cunningham & Shao, J. Acoust. Soc. Am. 120(5) 2421-2424 (2006), "
           "CC BY 4.0. Mandarin: AISHELL-3 (Apache-2.0), charsiu alignments (MIT).")

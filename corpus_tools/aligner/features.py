@@ -56,6 +56,8 @@ PAUSE_CLICK = 5
 #: The espeak-ng variant spoken for a speaker whose median pitch is above FEMALE_PITCH_HZ.
 FEMALE_VARIANT = "f3"
 FEMALE_PITCH_HZ = 165.0
+#: At most this many of the loudest frames measure the speaker's pitch (memory stays small).
+PITCH_FRAMES = 3000
 
 # --- speaker adaptation -----------------------------------------------------------------------
 #: Frame step of the speaker-adaptation HMM's features (s).
@@ -343,12 +345,15 @@ def speaker_pitch(samples: np.ndarray, sample_rate: int = SAMPLE_RATE) -> float 
     win, hop = round(0.040 * sample_rate), round(HOP_SECONDS * sample_rate)
     if len(x) < win:
         return None
-    frames = np.lib.stride_tricks.sliding_window_view(x, win)[::hop]
-    frames = frames - frames.mean(axis=1, keepdims=True)
-    energy = np.einsum("ij,ij->i", frames, frames)
-    loud = frames[energy >= np.percentile(energy, 70)]
+    frames = np.lib.stride_tricks.sliding_window_view(x, win)[::hop]  # a view: no copy
+    means = frames.mean(axis=1)
+    energy = np.einsum("ij,ij->i", frames, frames) - win * means * means  # of frame - mean
+    loud = np.flatnonzero(energy >= np.percentile(energy, 70))
     if not len(loud) or not energy.max() > 0:
         return None
+    if len(loud) > PITCH_FRAMES:  # a long recording: evenly spread frames are enough
+        loud = loud[np.linspace(0, len(loud) - 1, PITCH_FRAMES).astype(np.int64)]
+    loud = frames[loud] - means[loud, None]
     autocorrelation = np.fft.irfft(np.abs(np.fft.rfft(loud, n=2 * win, axis=1)) ** 2,
                                    axis=1)[:, :win]
     autocorrelation /= np.maximum(autocorrelation[:, :1], 1e-20)
