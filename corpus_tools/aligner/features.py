@@ -35,6 +35,8 @@ WINDOW_SECONDS = 0.025
 N_FFT = 512
 N_MELS = 40
 N_CEPSTRA = 13  # c0..c12
+#: Frames whose spectra are computed at a time (a long recording's are not all held at once).
+MEL_BLOCK_FRAMES = 4096
 MEL_LOW_HZ, MEL_HIGH_HZ = 60.0, 7600.0
 #: Mel energies are floored this far below the loudest band of the signal (dB).
 MEL_FLOOR_DB = 60.0
@@ -46,9 +48,16 @@ WEAK_SPEECH_DB = 8.0
 HIGH_BAND_HZ = 3000.0
 #: Loud frames must come in runs at least this long (frames) to count as speech.
 VOICED_RUN = 3
+#: A pause: a run of at least this many frames no more than WEAK_SPEECH_DB above the noise
+#: floor in either band (150 ms: shorter quiet runs are stop closures).
+PAUSE_RUN = 15
+#: A louder stretch this short (frames) inside a pause is a click, not speech.
+PAUSE_CLICK = 5
 #: The espeak-ng variant spoken for a speaker whose median pitch is above FEMALE_PITCH_HZ.
 FEMALE_VARIANT = "f3"
 FEMALE_PITCH_HZ = 165.0
+#: At most this many of the loudest frames measure the speaker's pitch (memory stays small).
+PITCH_FRAMES = 3000
 
 # --- speaker adaptation -----------------------------------------------------------------------
 #: Frame step of the speaker-adaptation HMM's features (s).
@@ -176,10 +185,14 @@ def mel_energies(samples: np.ndarray, sample_rate: int = SAMPLE_RATE,
     """
     x = np.asarray(samples, np.float32)
     emphasised = np.append(x[:1], x[1:] - 0.97 * x[:-1]).astype(np.float32)
-    frames = _frames(emphasised, sample_rate, hop_seconds) * np.hamming(
-        round(WINDOW_SECONDS * sample_rate))
-    power = np.abs(rfft(frames, n=N_FFT, axis=1)) ** 2
-    return power @ mel_filterbank(sample_rate).T
+    frames = _frames(emphasised, sample_rate, hop_seconds)
+    window = np.hamming(round(WINDOW_SECONDS * sample_rate))
+    bank = mel_filterbank(sample_rate).T
+    out = np.empty((len(frames), bank.shape[1]))
+    for a in range(0, len(frames), MEL_BLOCK_FRAMES):  # in blocks: memory stays small
+        power = np.abs(rfft(frames[a:a + MEL_BLOCK_FRAMES] * window, n=N_FFT, axis=1)) ** 2
+        out[a:a + MEL_BLOCK_FRAMES] = power @ bank
+    return out
 
 
 def cepstra(energies: np.ndarray) -> np.ndarray:
@@ -295,6 +308,36 @@ def voiced_span(samples: np.ndarray, sample_rate: int = SAMPLE_RATE,
                                                       last * HOP_SECONDS + half)
 
 
+def pause_frames(energies: np.ndarray, sample_rate: int = SAMPLE_RATE) -> np.ndarray:
+    """Frames (of :func:`mel_energies`) inside a pause of the speech: runs of at least
+    :data:`PAUSE_RUN` frames within :data:`WEAK_SPEECH_DB` of the noise floor (the 10th
+    percentile) in both the full and the high band (:func:`voiced_span`'s levels), through
+    louder stretches of at most :data:`PAUSE_CLICK` frames (clicks).
+
+    Returns
+    -------
+    ndarray of bool, shape (n_frames,)
+    """
+    full, high = _band_levels_db(energies, sample_rate)
+    quiet = (full <= np.percentile(full, 10) + WEAK_SPEECH_DB) & (
+        high <= np.percentile(high, 10) + WEAK_SPEECH_DB)
+    loud = _runs(~quiet)
+    for a, b in loud:
+        if b - a <= PAUSE_CLICK and a > 0 and b < len(quiet):
+            quiet[a:b] = True
+    out = np.zeros(len(quiet), bool)
+    for a, b in _runs(quiet):
+        if b - a >= PAUSE_RUN:
+            out[a:b] = True
+    return out
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) of each run of True in ``mask``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
 def speaker_pitch(samples: np.ndarray, sample_rate: int = SAMPLE_RATE) -> float | None:
     """Median fundamental frequency (Hz) of the loudest 30 % of 40 ms frames, by normalised
     autocorrelation (a peak above 0.5 between 60 and 400 Hz); None when no frame is voiced."""
@@ -302,12 +345,15 @@ def speaker_pitch(samples: np.ndarray, sample_rate: int = SAMPLE_RATE) -> float 
     win, hop = round(0.040 * sample_rate), round(HOP_SECONDS * sample_rate)
     if len(x) < win:
         return None
-    frames = np.lib.stride_tricks.sliding_window_view(x, win)[::hop]
-    frames = frames - frames.mean(axis=1, keepdims=True)
-    energy = np.einsum("ij,ij->i", frames, frames)
-    loud = frames[energy >= np.percentile(energy, 70)]
+    frames = np.lib.stride_tricks.sliding_window_view(x, win)[::hop]  # a view: no copy
+    means = frames.mean(axis=1)
+    energy = np.einsum("ij,ij->i", frames, frames) - win * means * means  # of frame - mean
+    loud = np.flatnonzero(energy >= np.percentile(energy, 70))
     if not len(loud) or not energy.max() > 0:
         return None
+    if len(loud) > PITCH_FRAMES:  # a long recording: evenly spread frames are enough
+        loud = loud[np.linspace(0, len(loud) - 1, PITCH_FRAMES).astype(np.int64)]
+    loud = frames[loud] - means[loud, None]
     autocorrelation = np.fft.irfft(np.abs(np.fft.rfft(loud, n=2 * win, axis=1)) ** 2,
                                    axis=1)[:, :win]
     autocorrelation /= np.maximum(autocorrelation[:, :1], 1e-20)

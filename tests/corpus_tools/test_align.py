@@ -139,9 +139,10 @@ def test_read_transcript(tmp_path):
 
 
 def test_aligns_synthetic_speech_to_its_own_times(synthetic_recording):
+    """The DTW against espeak-ng (and its adaptation) on espeak-ng's own speech."""
     path, text, truth, duration = synthetic_recording
     for adapt, tolerance, share in ((False, 0.02, 1.0), (True, 0.03, 0.9)):
-        result = aligner.align(path, text, "en", adapt=adapt)
+        result = aligner.align(path, text, "en", adapt=adapt, first_pass="dtw")
         assert result.labels == truth.labels
         _check_tiling(result, duration)
         errors = np.array([r.start - t.start for r, t in zip(result.units[1:], truth.units[1:],
@@ -160,7 +161,9 @@ def test_grid_word_boundaries_beat_the_even_baseline():
         result = aligner.align(media, text, "en", letter_names=GRID_LETTER_NAMES)
         audio = aligner.load_audio(media)
         baseline = aligner.even_alignment(audio, text, "en", letter_names=GRID_LETTER_NAMES)
-        assert result.labels == target_units(text, "en", letter_names=GRID_LETTER_NAMES).labels
+        spoken = [label for label in result.labels if label != "sil"]
+        assert spoken == [label for label in target_units(
+            text, "en", letter_names=GRID_LETTER_NAMES).labels if label != "sil"]
         _check_tiling(result, audio.duration)
         for (start, end, word), mine, even in zip(words, result.words, baseline.words,
                                                  strict=True):
@@ -173,14 +176,73 @@ def test_grid_word_boundaries_beat_the_even_baseline():
     assert np.mean(ours <= 0.04 + 1e-6) >= 0.5
 
 
+def test_pocketsphinx_first_pass_beats_the_dtw_on_single_clips():
+    """English single clips: PocketSphinx's en-us model (the default first pass) against the
+    DTW against espeak-ng with its adaptation to the one clip."""
+    _need(GRID / "video")
+    pytest.importorskip("pocketsphinx")
+    shares = {}
+    for first_pass in ("sphinx", "dtw"):
+        errors = []
+        for name in GRID_CLIPS:
+            words = _grid_words(name)
+            text = " ".join(w for *_, w in words)
+            result = aligner.align(GRID / "video" / f"{name}.mpg", text, "en",
+                                   letter_names=GRID_LETTER_NAMES, first_pass=first_pass)
+            _check_tiling(result, result.end)
+            assert [w.text for w in result.words] == [w for *_, w in words]
+            errors += [x for (start, end, _), word in zip(words, result.words, strict=True)
+                       for x in (word.start - start, word.end - end)]
+        shares[first_pass] = np.mean(np.abs(errors) <= 0.04 + 1e-6)
+    assert shares["sphinx"] >= 0.75 and shares["sphinx"] > shares["dtw"] + 0.05, shares
+
+
+def test_sphinx_align_returns_none_for_phones_it_cannot_align():
+    """A template whose words have no phones gives None (the caller falls back to the DTW)."""
+    from unitsel.text.utterance import Utterance, Word
+
+    pytest.importorskip("pocketsphinx")
+    empty = Utterance("en", (Utterance.make_unit("en", "sil", 0.0, 1.0),), (Word("x", 0, 1),))
+    audio = aligner.Audio(np.zeros(16000, np.float32), 16000, "silence")
+    assert aligner.sphinx_align(audio, empty) is None
+
+
+def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
+    """Ten held-out GRID clips (every 10th in sorted order, README "Results") joined into one
+    30 s recording, the transcript without punctuation: the pauses between the sentences are
+    found from the audio, not swallowed by the sentences' last words (36.7 % of the word
+    boundaries within 40 ms before; PocketSphinx's first pass 87.5 %, the DTW's 71.7 %)."""
+    _need(GRID / "video")
+    names = sorted(p.stem for p in (GRID / "align").glob("*.align"))[::10][:10]
+    pieces, truth, texts, offset = [], [], [], 0.0
+    for name in names:
+        audio = aligner.load_audio(GRID / "video" / f"{name}.mpg")
+        words = _grid_words(name)
+        truth += [(start + offset, end + offset) for start, end, _ in words]
+        texts.append(" ".join(w for *_, w in words))
+        pieces.append(audio.samples)
+        offset += audio.duration
+    joined = aligner.Audio(np.concatenate(pieces), audio.sample_rate, "joined GRID clips")
+    result = aligner.align_audio([joined], [" ".join(texts)], "en",
+                                 letter_names=GRID_LETTER_NAMES)[0]
+    _check_tiling(result, joined.duration)
+    errors = [x for (start, end), word in zip(truth, result.words, strict=True)
+              for x in (word.start - start, word.end - end)]
+    assert np.mean(np.abs(errors) <= 0.04 + 1e-6) >= 0.85
+    inner_pauses = [u for u in result.units[1:-1] if u.label == "sil" and u.duration > 0.3]
+    assert len(inner_pauses) >= len(names) - 1
+
+
 def test_grid_clips_aligned_together_adapt_better():
     _need(GRID / "video")
     pairs = []
     for name in GRID_CLIPS:
         pairs.append((GRID / "video" / f"{name}.mpg",
                       " ".join(w for *_, w in _grid_words(name))))
-    alone = aligner.align_many(pairs, "en", letter_names=GRID_LETTER_NAMES, adapt=False)
-    together = aligner.align_many(pairs, "en", letter_names=GRID_LETTER_NAMES)
+    alone = aligner.align_many(pairs, "en", letter_names=GRID_LETTER_NAMES, adapt=False,
+                               first_pass="dtw")
+    together = aligner.align_many(pairs, "en", letter_names=GRID_LETTER_NAMES,
+                                  first_pass="dtw")
 
     def within(results):
         errors = []
@@ -325,3 +387,54 @@ def test_registered_command_prints_one_line_and_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 2
     assert err.count("\n") == 1 and "nothere.wav" in err and "Traceback" not in err
+
+
+def test_chunk_cuts_fall_in_long_pauses_once_a_chunk_is_long_enough():
+    from corpus_tools.aligner.chunks import CUT_PAUSE_SECONDS, chunk_cuts
+    from unitsel.text.utterance import Utterance
+
+    labels, t = [("sil", 0.0, 0.5)], 0.5
+    for k in range(12):  # 12 "sentences" of 4 s, pauses of 0.2 s and (every 3rd) 1 s
+        labels.append(("AA", t, t + 4.0))
+        t += 4.0
+        pause = 1.0 if k % 3 == 2 else 0.2
+        labels.append(("sil", t, t + pause))
+        t += pause
+    rough = Utterance.from_labels("en", labels)
+    cuts = chunk_cuts(rough, chunk_seconds=10.0)
+    assert cuts and all(rough.units[k].label == "sil"
+                        and rough.units[k].duration >= CUT_PAUSE_SECONDS for k in cuts)
+    starts = [0.0] + [rough.units[k].start for k in cuts]
+    assert all(b - a >= 10.0 for a, b in itertools.pairwise(starts))
+
+
+def test_a_long_recording_is_aligned_in_chunks(monkeypatch):
+    """The 29 held-out GRID clips joined (87 s; chunked from 60 s here, from
+    LONG_RECORDING_SECONDS by default), no punctuation: aligned chunk by chunk (30 s), cut at
+    pauses the DTW found (83 % of the word boundaries within 40 ms; 87.5 % in one piece)."""
+    from corpus_tools.aligner import api, chunks
+    from corpus_tools.aligner.chunks import chunk_cuts
+
+    monkeypatch.setattr(api, "LONG_RECORDING_SECONDS", 60.0)
+    monkeypatch.setattr(chunks, "CHUNK_SECONDS", 30.0)
+
+    _need(GRID / "video")
+    pytest.importorskip("pocketsphinx")
+    names = sorted(p.stem for p in (GRID / "align").glob("*.align"))[::10]
+    pieces, truth, texts, offset = [], [], [], 0.0
+    for name in names:
+        audio = aligner.load_audio(GRID / "video" / f"{name}.mpg")
+        words = _grid_words(name)
+        truth += [(start + offset, end + offset) for start, end, _ in words]
+        texts.append(" ".join(w for *_, w in words))
+        pieces.append(audio.samples)
+        offset += audio.duration
+    joined = aligner.Audio(np.concatenate(pieces), audio.sample_rate, "joined GRID clips")
+    text = " ".join(texts)
+    rough = aligner.dtw_align(joined, text, "en", letter_names=GRID_LETTER_NAMES)
+    assert len(chunk_cuts(rough, 30.0)) >= 2
+    result = aligner.align_audio([joined], [text], "en", letter_names=GRID_LETTER_NAMES)[0]
+    _check_tiling(result, joined.duration)
+    errors = [x for (start, end), word in zip(truth, result.words, strict=True)
+              for x in (word.start - start, word.end - end)]
+    assert np.mean(np.abs(errors) <= 0.04 + 1e-6) >= 0.80
