@@ -3,11 +3,12 @@
 For each recording: read its alignment (bad labels fail here, before any video is decoded),
 measure the video (``corpus_tools.measure.measure_recording``: face track, canonical landmarks,
 lips, patches), check that the alignment fits the video, turn every aligned unit into a clip and
-write it all with :class:`unitsel.corpus.CorpusWriter`. With several workers the recordings are
-measured in worker processes while the main process writes, in input order (so the same inputs
-always give the same unit ids). Once every recording is in, each one's mouth offset is estimated
-on its rest frames and removed (``corpus_tools.normalise``, DESIGN.md §4); statistics
-(``corpus_tools.stats``) are then computed over the whole, normalised corpus.
+write it all with :class:`unitsel.corpus.CorpusWriter`. With several workers (or on Dask) the
+recordings are measured elsewhere (``corpus_tools.pool``) while this process writes, in input
+order (so the same inputs always give the same unit ids and the same corpus). Once every
+recording is in, each one's mouth offset is estimated on its rest frames and removed
+(``corpus_tools.normalise``, DESIGN.md §4); statistics (``corpus_tools.stats``) are then
+computed over the whole, normalised corpus.
 
 A recording that fails
     fails the build (:class:`BuildError`): every recording is still read (alignments first,
@@ -16,6 +17,7 @@ A recording that fails
     One failure gives one line naming the recording and the reason.
 
 Workers
+    start once, before the first recording, and stay (``corpus_tools.pool.MeasurePool``); they
     die with the build: each watches its parent's PID and exits when the parent is gone (even
     after ``kill -9``), so no orphan keeps measuring; the temporary corpus folder of a killed
     build is removed by the next build (``unitsel.corpus.writer.recover_interrupted``).
@@ -40,17 +42,15 @@ import os
 import sqlite3
 import sys
 import time
-from collections import deque
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from multiprocessing import get_context
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from corpus_tools.normalise import RecordingMouth, mouth_offset, mouth_reference, recording_mouth
+from corpus_tools.pool import LocalMeasurer, open_measurer
 from corpus_tools.recording import RecordingTrack
 from unitsel.corpus import CorpusWriter, UnitClip, is_corpus, lip_summary
 from unitsel.errors import AlignmentError, UnitselError
@@ -131,7 +131,9 @@ class BuildResult:
     lost_frames: int = 0
     failures: list[BuildFailure] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
-    #: Wall-clock seconds: ``measure`` (waiting for measurements), ``write``, ``stats``, ``total``.
+    #: Wall-clock seconds: ``measure`` (waiting for measurements), ``write``, ``stats``,
+    #: ``total``; ``measure_cpu``: CPU seconds of the measurements wherever they ran;
+    #: ``workers``: how many measured.
     timings: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -228,54 +230,7 @@ def read_recording_alignment(job: RecordingJob, language: str) -> Utterance:
     return utterance
 
 
-# --- measuring (in this process or a worker) ------------------------------------------------
-
-_worker_slot = 0
-#: Seconds between a worker's looks at its parent.
-PARENT_POLL = 0.25
-
-
-def watch_parent(parent: int, poll: float = PARENT_POLL) -> None:
-    """Exit this process as soon as ``parent`` is no longer its parent (the build was killed,
-    even by ``kill -9``, and this process was handed to init): a daemon thread that polls
-    ``os.getppid()``, portable to every POSIX system (no ``prctl``)."""
-    import threading
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(poll)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
-
-
-def _init_worker(slots, lock, parent: int) -> None:
-    """Worker initializer: die with the parent, one OpenCV thread (the workers already fill
-    the cores), a progress-bar row, tqdm's shared lock, and the face models loaded before the
-    first job."""
-    global _worker_slot
-    watch_parent(parent)
-    import cv2
-
-    from unitsel.face.tracker import load_face_models
-
-    cv2.setNumThreads(1)
-    load_face_models()
-    if lock is not None:
-        from tqdm import tqdm
-
-        tqdm.set_lock(lock)
-    _worker_slot = slots.get()
-
-
-def _progress(name: str, position: int, enabled: bool):
-    """A per-recording tqdm bar on stderr (None when progress is off)."""
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(desc=Path(name).name, unit="frame", position=position, leave=False,
-                file=sys.stderr, dynamic_ncols=True, disable=None)
+# --- measuring (in this process, a worker pool or on Dask: corpus_tools.pool) --------------
 
 
 def _overall_progress(total: int, enabled: bool):
@@ -293,9 +248,10 @@ def measure(video: Path, show_progress: bool = False, position: int = 0,
     """Measure one recording (``corpus_tools.measure.measure_recording``) with a progress bar;
     patches of ``geometry`` (default :data:`unitsel.face.canonical.LOWER_FACE`)."""
     from corpus_tools.measure import measure_recording
+    from corpus_tools.pool import progress_bar
     from unitsel.face.canonical import LOWER_FACE
 
-    bar = _progress(str(video), position, show_progress)
+    bar = progress_bar(str(video), position, show_progress)
     try:
         return measure_recording(video, progress=bar, geometry=geometry or LOWER_FACE)
     finally:
@@ -303,75 +259,22 @@ def measure(video: Path, show_progress: bool = False, position: int = 0,
             bar.close()
 
 
-def _measure_here(video: Path, show_progress: bool, position: int = 0,
-                  geometry: PatchGeometry | None = None) -> tuple[str, RecordingTrack | str]:
-    """``("ok", track)`` or ``("error", message)``: a recording that cannot be measured is
-    reported, and the build goes on with the others."""
-    try:
-        return "ok", measure(video, show_progress, position, geometry)
-    except UnitselError as error:
-        return "error", str(error)
-    except Exception as error:  # an unexpected failure of one recording must not stop the rest
-        return "error", (f"unexpected {type(error).__name__} while measuring: {error} "
-                         "(please report this)")
-
-
-def _measure_job(video: str, show_progress: bool, geometry: PatchGeometry
-                 ) -> tuple[str, RecordingTrack | str]:
-    """Worker entry point (errors travel back as text, so every one arrives intact)."""
-    return _measure_here(Path(video), show_progress, _worker_slot + 1, geometry)
-
-
-def _measure_in_order(videos: Sequence[Path], workers: int, show_progress: bool,
-                      geometry: PatchGeometry) -> Iterable[tuple[str, RecordingTrack | str]]:
-    """Measurements of ``videos`` in input order; ``workers`` processes (spawn) when > 1."""
-    if workers <= 1 or len(videos) <= 1:
-        for video in videos:
-            yield _measure_here(video, show_progress, 1, geometry)
-        return
-    context = get_context("spawn")
-    slots = context.Queue()
-    for slot in range(workers):
-        slots.put(slot)
-    lock = None
-    if show_progress:  # one lock (made in the spawn context) for every process's bars
-        from tqdm import tqdm
-
-        lock = context.RLock()
-        tqdm.set_lock(lock)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker,
-                             initargs=(slots, lock, os.getpid())) as pool:
-        pending: deque[Future] = deque()
-        queue = iter(videos)
-        window = 2 * workers  # measured tracks wait in memory at most this many at a time
-        for video in queue:
-            pending.append(pool.submit(_measure_job, str(video), show_progress, geometry))
-            if len(pending) >= window:
-                break
-        while pending:
-            result = pending.popleft().result()
-            nxt = next(queue, None)
-            if nxt is not None:
-                pending.append(pool.submit(_measure_job, str(nxt), show_progress, geometry))
-            yield result
-
-
 # --- the whole build ------------------------------------------------------------------------
 
 
 def choose_patch_geometry(videos: Sequence[Path], output: Path | None = None,
-                          append: bool = False) -> tuple[PatchGeometry, dict]:
+                          append: bool = False, measurer: LocalMeasurer | None = None
+                          ) -> tuple[PatchGeometry, dict]:
     """The patch geometry of a build and its description for the corpus meta.
 
     Appending keeps the existing corpus's geometry (:data:`~unitsel.face.canonical.LOWER_FACE`
     for a corpus that stored none). Otherwise the face is measured on the first frames of
     :data:`PROBE_RECORDINGS` recordings evenly spaced over ``videos``
-    (:func:`corpus_tools.measure.face_size`) and the patches get
-    :func:`unitsel.face.canonical.pixels_per_unit_for` their median inter-ocular distance.
+    (:func:`corpus_tools.measure.face_size`, by the build's ``measurer``: in parallel on a
+    pool) and the patches get :func:`unitsel.face.canonical.pixels_per_unit_for` their median
+    inter-ocular distance.
     """
-    from corpus_tools.measure import face_size
     from unitsel.face.canonical import LOWER_FACE, PatchGeometry, pixels_per_unit_for
-    from unitsel.face.tracker import load_face_models
 
     if append and output is not None and is_corpus(Path(output)):
         from unitsel.corpus import Corpus
@@ -386,8 +289,7 @@ def choose_patch_geometry(videos: Sequence[Path], output: Path | None = None,
     videos = list(videos)
     n = min(PROBE_RECORDINGS, len(videos))
     probed = [videos[(k * len(videos)) // n] for k in range(n)]
-    models = load_face_models() if probed else None
-    sizes = np.array([face_size(video, models=models) for video in probed], dtype=np.float64)
+    sizes = np.array((measurer or LocalMeasurer()).face_sizes(probed), dtype=np.float64)
     sizes = sizes[np.isfinite(sizes)]
     inter_ocular = float(np.median(sizes)) if sizes.size else math.nan
     geometry = LOWER_FACE.with_pixels_per_unit(pixels_per_unit_for(inter_ocular))
@@ -408,6 +310,7 @@ def build_corpus(
     log: Callable[[str], None] | None = None,
     failures: Sequence[BuildFailure] = (),
     normalise: bool = True,
+    dask: str | None = None,
 ) -> BuildResult:
     """Index ``jobs`` into the corpus directory ``output``.
 
@@ -420,15 +323,20 @@ def build_corpus(
         Corpus directory. Written to ``.NAME.tmp-XXXX`` next to it and renamed when complete;
         an existing corpus is replaced (or, with ``append``, extended) only at the very end.
     workers : int
-        Processes that measure recordings while this one writes (``spawn`` start method: a
-        script that calls this with ``workers > 1`` must do so under
-        ``if __name__ == "__main__":``, as for any multiprocessing code).
+        Processes that measure recordings while this one writes (:class:`corpus_tools.pool.
+        MeasurePool`: forked on Linux, else spawned, when a script that calls this with
+        ``workers > 1`` must do so under ``if __name__ == "__main__":``, as for any
+        multiprocessing code). With ``dask``: the workers of the LocalCluster.
     failures : sequence of BuildFailure
         Failures found before the build (e.g. unpaired files), reported with the others.
     normalise : bool
         Remove each recording's mouth offset (``corpus_tools.normalise``); ``False`` stores
         the measured values as the normalised ones too (zero offsets, for comparisons). With
         ``append`` the existing corpus's reference is kept.
+    dask : str, optional
+        Measure on Dask distributed instead (:class:`corpus_tools.pool.DaskMeasurer`):
+        ``"local"`` for a LocalCluster of ``workers`` processes, or a scheduler address. The
+        corpus is still written here, by this process.
 
     Returns
     -------
@@ -471,19 +379,25 @@ def build_corpus(
     total = len(jobs) + len(failures)
     if result.failures:  # before any video is decoded
         raise BuildError(_in_order(result.failures, jobs), total, output)
-    # the face-size probe reads videos and loads dlib's models: its errors are not the writer's
-    geometry, described = choose_patch_geometry([job.video for job, _ in ready], output, append)
-    log(f"patches: {geometry.width} x {geometry.height} pixels "
-        f"({geometry.pixels_per_unit:g} per inter-ocular distance)")
-    try:
-        _write(result, ready, jobs, language, output, workers, append, show_progress, log,
-               (geometry, described), normalise)
-    except sqlite3.OperationalError as error:  # "database or disk is full"
-        raise UnitselError(f"{output}: writing the corpus failed ({error}); nothing was "
-                           "written") from None
-    except OSError as error:
-        raise UnitselError(f"{output}: writing the corpus failed: {describe_os_error(error)}; "
-                           "nothing was written") from None
+    # the workers start once, before the first recording, and measure every recording
+    with open_measurer(workers, show_progress, dask) as measurer:
+        # the face-size probe reads videos and loads dlib's models: its errors are not the
+        # writer's
+        geometry, described = choose_patch_geometry([job.video for job, _ in ready], output,
+                                                    append, measurer)
+        log(f"patches: {geometry.width} x {geometry.height} pixels "
+            f"({geometry.pixels_per_unit:g} per inter-ocular distance)")
+        try:
+            _write(result, ready, jobs, language, output, measurer, append, show_progress,
+                   log, (geometry, described), normalise)
+        except sqlite3.OperationalError as error:  # "database or disk is full"
+            raise UnitselError(f"{output}: writing the corpus failed ({error}); nothing was "
+                               "written") from None
+        except OSError as error:
+            raise UnitselError(f"{output}: writing the corpus failed: "
+                               f"{describe_os_error(error)}; nothing was written") from None
+        timings["measure_cpu"] = measurer.cpu_seconds
+        timings["workers"] = measurer.workers
     timings["total"] = time.perf_counter() - clock
     return result
 
@@ -495,8 +409,8 @@ def _in_order(failures: Sequence[BuildFailure], jobs: Sequence[RecordingJob]
 
 
 def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
-           jobs: Sequence[RecordingJob], language: str, output: Path, workers: int,
-           append: bool, show_progress: bool, log: Callable[[str], None],
+           jobs: Sequence[RecordingJob], language: str, output: Path,
+           measurer: LocalMeasurer, append: bool, show_progress: bool, log: Callable[[str], None],
            patches: tuple[PatchGeometry, dict], normalise: bool = True) -> None:
     """Measure and write the ``ready`` jobs with the ``patches`` geometry (and its meta
     description), normalise the mouths (unless ``normalise`` is False), compute the statistics
@@ -516,8 +430,7 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
             else:
                 todo.append((job, utterance))
         mouths: dict[int, RecordingMouth] = {}
-        measured = iter(_measure_in_order([job.video for job, _ in todo], workers,
-                                          show_progress, geometry))
+        measured = iter(measurer.measure([job.video for job, _ in todo], geometry))
         overall = _overall_progress(len(todo), show_progress)
         for job, utterance in todo:
             tick = time.perf_counter()
@@ -553,7 +466,6 @@ def _write(result: BuildResult, ready: Sequence[tuple[RecordingJob, Utterance]],
             log(f"indexed {job.name}: {track.n_frames} frames, {len(clips)} units")
             del track, value
             timings["write"] += time.perf_counter() - tick
-        next(measured, None)  # let the generator shut its worker pool down
         if overall is not None:
             overall.close()
         if result.failures:
@@ -661,5 +573,4 @@ __all__ = [
     "pair_folder",
     "read_recording_alignment",
     "unit_clips",
-    "watch_parent",
 ]

@@ -5,6 +5,7 @@
     corpus-tools build VIDEO --alignment FILE [VIDEO --alignment FILE ...] --lang en -o CORPUS
     corpus-tools build VIDEO --transcript FILE [VIDEO --transcript FILE ...] --lang zh -o CORPUS
     corpus-tools build FOLDER --lang en -o CORPUS [--workers N] [--append]
+    corpus-tools build FOLDER --lang en -o CORPUS [--dask [--workers N] | --scheduler ADDRESS]
     corpus-tools info CORPUS
     corpus-tools report CORPUS -o DIR
 
@@ -66,6 +67,12 @@ def _add_build(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="measure recordings in N processes while this one writes (default 1)")
     p.add_argument("--append", action="store_true",
                    help="add the recordings to the existing corpus CORPUS")
+    p.add_argument("--dask", action="store_true",
+                   help="measure on a Dask LocalCluster of N (--workers) processes; this "
+                   "process writes the corpus (needs pip install 'unitsel[dask]')")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="measure on the Dask cluster of this scheduler (tcp://HOST:8786); "
+                   "every worker must see the recordings at the same paths")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     p.set_defaults(run=_run_build, command="build")
     return p
@@ -167,6 +174,15 @@ def check_corpus_output(output: str | Path, append: bool = False) -> Path:
     return target
 
 
+def dask_target(args: argparse.Namespace) -> str | None:
+    """Where ``--dask``/``--scheduler`` send the measuring (None: this machine's processes)."""
+    from corpus_tools.pool import LOCAL_CLUSTER
+
+    if args.scheduler:
+        return args.scheduler
+    return LOCAL_CLUSTER if args.dask else None
+
+
 def _run_build(args: argparse.Namespace) -> int:
     from corpus_tools.build import build_corpus
 
@@ -187,7 +203,7 @@ def _run_build(args: argparse.Namespace) -> int:
             jobs = [replace(job, speaker=args.speaker, tier=args.tier) for job in jobs]
     result = build_corpus(jobs, args.lang, Path(args.output), workers=args.workers,
                           append=args.append, show_progress=not args.quiet,
-                          failures=failures)
+                          failures=failures, dask=dask_target(args))
     for note in result.notes:
         print(f"corpus-tools build: {note}", file=sys.stderr)
     verb = "extended" if args.append else "wrote"

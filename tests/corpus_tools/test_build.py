@@ -315,15 +315,53 @@ def test_info_and_report(small, tmp_path):
     assert (tmp_path / "report" / "index.html").is_file()
 
 
+#: Meta keys that say when a corpus was written, not what it holds.
+WHEN_WRITTEN = ("created", "updated")
+
+
+def corpus_content(path: Path) -> dict:
+    """Everything a corpus holds: every row of every table of its index (the meta table less
+    :data:`WHEN_WRITTEN`) and every array file, byte for byte."""
+    import sqlite3
+
+    db = sqlite3.connect(path / "index.sqlite")
+    try:
+        tables = [name for (name,) in db.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")]
+        content: dict = {table: db.execute(f"SELECT * FROM {table} ORDER BY 1").fetchall()
+                         for table in tables}
+    finally:
+        db.close()
+    content["meta"] = [row for row in content["meta"] if row[0] not in WHEN_WRITTEN]
+    for array in sorted(path.glob("*.npy")):
+        content[array.name] = hashlib.sha256(array.read_bytes()).hexdigest()
+    return content
+
+
 def test_two_workers_give_the_same_corpus(small, tmp_path):
     folder, corpus = small
     out = tmp_path / "W2"
     result = run_cli("build", folder, "--lang", "en", "-o", out, "--workers", "2", "-q")
     assert result.returncode == 0, result.stderr
-    with Corpus.open(corpus) as one, Corpus.open(out) as two:
-        assert one.units.tobytes() == two.units.tobytes()
-        np.testing.assert_array_equal(one.patches, two.patches)
-        assert [r.path for r in one.recordings] == [r.path for r in two.recordings]
+    one, two = corpus_content(corpus), corpus_content(out)
+    assert one.keys() == two.keys() and {"patches.npy", "units", "frames"} <= one.keys()
+    for name in one:
+        assert one[name] == two[name], f"{name} differs between 1 and 2 workers"
+
+
+def test_a_dask_local_cluster_gives_the_same_corpus(small, tmp_path):
+    pytest.importorskip("distributed", reason="Dask distributed (the 'dask' extra) is needed")
+    folder, corpus = small
+    out = tmp_path / "D"
+    result = run_cli("build", folder, "--lang", "en", "-o", out, "--dask", "--workers", "2",
+                     "-q")
+    assert result.returncode == 0, result.stderr
+    assert corpus_content(out) == corpus_content(corpus)
+    unreachable = run_cli("build", folder, "--lang", "en", "-o", tmp_path / "E",
+                          "--scheduler", "tcp://127.0.0.1:9", "-q", timeout=120)
+    assert unreachable.returncode == 2, unreachable.stderr
+    assert "Dask scheduler tcp://127.0.0.1:9" in unreachable.stderr
+    assert "Traceback" not in unreachable.stderr and not (tmp_path / "E").exists()
 
 
 def test_pairs_on_the_command_line(tmp_path):

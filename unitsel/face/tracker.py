@@ -54,7 +54,6 @@ import cv2
 import dlib
 import numba
 import numpy as np
-from scipy.signal import savgol_coeffs, savgol_filter
 
 from unitsel.errors import UnitselError
 from unitsel.face.canonical import (
@@ -63,6 +62,7 @@ from unitsel.face.canonical import (
     apply_transform,
     to_canonical_transform,
 )
+from unitsel.face.savgol import savgol_coeffs, savgol_filter
 
 PREDICTOR_FILE = "models/shape_predictor_68_face_landmarks.dat"
 
@@ -504,7 +504,7 @@ def _short_run_filter(run: np.ndarray, polyorder: int) -> np.ndarray:
     order = min(polyorder, short - 1)
     if short < 3 or order >= short - 1:
         return run.astype(np.float64)
-    return savgol_filter(run, short, order, axis=0, mode="interp")
+    return savgol_filter(run, short, order)
 
 
 def run_starts(found: np.ndarray, new_run: np.ndarray | None = None) -> np.ndarray:
@@ -544,7 +544,7 @@ def smooth_landmarks(landmarks: np.ndarray, window: int, polyorder: int = SMOOTH
         stop = int(later[0]) if len(later) else len(found)
         run = landmarks[start:stop]
         if len(run) >= window:
-            out[start:stop] = savgol_filter(run, window, polyorder, axis=0, mode="interp")
+            out[start:stop] = savgol_filter(run, window, polyorder)
         else:
             out[start:stop] = _short_run_filter(run, polyorder)
     return out
@@ -566,7 +566,7 @@ class LandmarkSmoother:
         self.half = window // 2
         # Row k: weights giving the fitted polynomial at position k of a window (scipy's
         # "interp" edges use the same least-squares fit).
-        self._weights = np.stack([savgol_coeffs(window, polyorder, pos=k, use="dot")
+        self._weights = np.stack([savgol_coeffs(window, polyorder, pos=k)
                                   for k in range(window)])
         # The run's last `window` frames, each stored twice (at i and i + window) so that the
         # window in time order is always the contiguous slice [next : next + window].
