@@ -92,7 +92,8 @@ def index_speed(paths: Sequence[Path], alignments: Sequence[Path], size: SpeedSi
     builds = []
     for workers in size.index_workers:
         seconds, result = bench_index.index_once(jobs, workers)
-        builds.append((workers, result.frames / seconds, result.timings.get("cpu", 0) / seconds))
+        builds.append((workers, result.frames / seconds, result.timings.get("cpu", 0) / seconds,
+                       seconds, result.frames / max(result.timings["measure_cpu"], 1e-9)))
     after = bench_index.floor_frames_per_second(list(paths))
     floor = 0.5 * (before["floor"] + after["floor"])
     label = "decode + 68-point predictor, one core"
@@ -101,12 +102,23 @@ def index_speed(paths: Sequence[Path], alignments: Sequence[Path], size: SpeedSi
             row("index", "HOG detection, no upsampling", before["detector"], "frames/s"),
             row("index", "measure_recording, one process", measure, "frames/s", floor, label,
                 "≥ 0.6")]
-    for workers, fps, cores in builds:
+    for workers, fps, cores, _seconds, _per_cpu in builds:
         rows.append(row("index", f"corpus build, {workers} worker{'s' * (workers > 1)} "
                         f"({cores:.1f} cores busy)", fps, "frames/s", floor, label,
-                        "≥ 0.6" if workers == 1 else f"≈ {workers} x one worker"))
+                        "≥ 0.6" if workers == 1 else ""))
+    one = next((b for b in builds if b[0] == 1), None)
+    for workers, _fps, _cores, seconds, per_cpu in builds:
+        if workers == 1 or one is None:
+            continue
+        rows.append(row("index", f"corpus build, {workers} workers: wall time", seconds, "s",
+                        one[3], "the same build with 1 worker",
+                        f"≤ {bench_index.TARGET_TIME_RATIO:g}", higher_is_better=False))
+        rows.append(row("index", f"corpus build, {workers} workers: frames per measuring CPU "
+                        "second (per worker)", per_cpu, "frames/s", floor, label,
+                        f"≥ {bench_index.TARGET_PER_WORKER:g}"))
     raw = {"floor_before": before, "floor_after": after, "measure_recording": measure,
-           "builds": [{"workers": w, "fps": f, "cores": c} for w, f, c in builds],
+           "builds": [{"workers": w, "fps": f, "cores": c, "seconds": t, "frames_per_cpu_s": p}
+                      for w, f, c, t, p in builds],
            "clips": len(jobs)}
     return rows, raw
 

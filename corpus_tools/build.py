@@ -37,6 +37,7 @@ Usable units
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sqlite3
@@ -311,6 +312,7 @@ def build_corpus(
     failures: Sequence[BuildFailure] = (),
     normalise: bool = True,
     dask: str | None = None,
+    measurer: LocalMeasurer | None = None,
 ) -> BuildResult:
     """Index ``jobs`` into the corpus directory ``output``.
 
@@ -337,6 +339,9 @@ def build_corpus(
         Measure on Dask distributed instead (:class:`corpus_tools.pool.DaskMeasurer`):
         ``"local"`` for a LocalCluster of ``workers`` processes, or a scheduler address. The
         corpus is still written here, by this process.
+    measurer : LocalMeasurer, optional
+        Measure with this (a running :class:`corpus_tools.pool.MeasurePool`, say), left open;
+        ``workers`` and ``dask`` are then ignored.
 
     Returns
     -------
@@ -380,7 +385,9 @@ def build_corpus(
     if result.failures:  # before any video is decoded
         raise BuildError(_in_order(result.failures, jobs), total, output)
     # the workers start once, before the first recording, and measure every recording
-    with open_measurer(workers, show_progress, dask) as measurer:
+    given = measurer
+    with contextlib.nullcontext(given) if given else open_measurer(workers, show_progress,
+                                                                   dask) as measurer:
         # the face-size probe reads videos and loads dlib's models: its errors are not the
         # writer's
         geometry, described = choose_patch_geometry([job.video for job, _ in ready], output,

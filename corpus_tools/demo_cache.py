@@ -36,10 +36,19 @@ from unitsel.errors import UnitselError
 from unitsel.face.canonical import PATCH_SAMPLING
 from unitsel.files import user_cache_dir
 
+#: The most processes :func:`demo_workers` uses.
+MAX_WORKERS = 8
+
 
 def cache_dir() -> Path:
     """Where the demo corpus is cached (module docstring; :func:`unitsel.files.user_cache_dir`)."""
     return user_cache_dir()
+
+
+def demo_workers() -> int:
+    """Processes that build the demo corpus: every CPU (at most :data:`MAX_WORKERS`); this
+    process only writes."""
+    return max(1, min(MAX_WORKERS, os.cpu_count() or 1))
 
 
 def _settings(language: str) -> dict:
@@ -103,7 +112,7 @@ def ensure_demo_corpus(language: str = "zh", *, rebuild: bool = False,
         raise UnitselError(f"{corpus_path} exists and is not a corpus; move it away")
     build_demo_corpus(corpus_path, language, sentences=settings["sentences"],
                       seed=settings["seed"], speech=settings["speech"],
-                      show_progress=not quiet)
+                      show_progress=not quiet, workers=demo_workers())
     tmp = stamp.with_name(f".{stamp.name}.part")
     tmp.write_text(json.dumps(settings), encoding="utf-8")
     tmp.replace(stamp)

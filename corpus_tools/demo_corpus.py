@@ -20,7 +20,19 @@ sentence
 
 Then the recordings go through the normal indexer (:func:`corpus_tools.build.build_corpus`):
 decoded, tracked by dlib, measured — so the corpus is a real one, and the ground-truth CSVs
-check the indexer's measurements.
+check the indexer's measurements. (The renderer knows the landmarks it moved, so detection and
+the predictor could be skipped; they are not: the corpus stays what the builder makes of any
+video, and the predictor is a tenth of the indexing time at 512×512 — the Lanczos patch cut
+and the decode are most of it.)
+
+Speed
+    The default script (:data:`DEFAULT_SENTENCES` sentences, seed 0) ships designed
+    (``corpus_tools/data/demo_script_LANG.txt``, what :func:`corpus_tools.design.design_script`
+    chooses from the built-in pool; a test checks it), which saves the ~20 s of running the
+    front end over the 3000 sentences of the pool. With ``workers > 1`` one pool
+    (:class:`corpus_tools.pool.MeasurePool`, its fork server preloaded with the demo speaker)
+    renders the sentences and then measures the recordings; progress bars say which step runs,
+    how far it is and the time left.
 
 The recordings are kept in ``CORPUS.recordings/`` next to the corpus directory (a corpus refers
 to its recordings by absolute path, and builds replace the corpus directory whole); rebuilding
@@ -29,11 +41,14 @@ the demo corpus replaces them.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import functools
 import re
 import shutil
+import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -56,6 +71,11 @@ CRF = 18
 #: raised whenever its recordings change, so that cached demo corpora are rebuilt.
 #: 2: native 512×512 frames, smoothed smile creases, perioral mesh, narrower rounding.
 SPEAKER_VERSION = 2
+
+#: Where the designed default scripts are shipped (module docstring, Speed).
+SHIPPED_SCRIPTS = Path(__file__).resolve().parent / "data"
+#: The demo speaker's pool preloads this as well (:mod:`corpus_tools.demo_preload`).
+DEMO_PRELOAD = "corpus_tools.demo_preload"
 
 CSV_COLUMNS = ("frame", "time", "outer_height", "inner_height", "width", "jaw", "protrusion",
                "blink")
@@ -154,6 +174,65 @@ def render_recording(text: str, stem: Path, language: str, seed: int, use_speech
     return DemoRecording(text, video, alignment, truth, n, samples is not None)
 
 
+@functools.cache
+def _renderer(seed: int, language: str):
+    """This process's demo speaker and DVM (made once per worker)."""
+    from unitsel.parametric.demo_speaker import DemoSpeaker
+    from unitsel.parametric.dvm import DynamicVisemeModel
+
+    return DemoSpeaker(seed=seed), DynamicVisemeModel(language)
+
+
+def render_job(text: str, stem: str, language: str, seed: int, use_speech: bool,
+               speaker_seed: int) -> DemoRecording:
+    """:func:`render_recording` with this process's speaker (a pool worker's job)."""
+    speaker, model = _renderer(speaker_seed, language)
+    return render_recording(text, Path(stem), language, seed, use_speech, speaker, model)
+
+
+def render_recordings(texts: Sequence[str], folder: Path, language: str, seed: int,
+                      use_speech: bool, pool=None, show_progress: bool = False,
+                      log: Callable[[str], None] | None = None) -> list[DemoRecording]:
+    """Render ``texts`` as ``folder/demo_NNN.*`` (on ``pool`` when given), in order, with a
+    progress bar (sentences done, time left)."""
+    log = log or (lambda message: None)
+    jobs = [(text, str(folder / f"demo_{k:03d}"), language, seed * 100003 + k, use_speech,
+             seed) for k, text in enumerate(texts)]
+    bar = None
+    if show_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="demo speaker: rendering", unit="sentence",
+                   file=sys.stderr, dynamic_ncols=True, disable=None)
+    done = (pool.map(render_job, *zip(*jobs, strict=True)) if pool is not None
+            else (render_job(*job) for job in jobs))
+    recordings = []
+    try:
+        for recording in done:
+            recordings.append(recording)
+            log(f"rendered {recording.video.name}: {recording.text}")
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return recordings
+
+
+def shipped_script(language: str, sentences: int, seed: int) -> list[str] | None:
+    """The designed default script shipped with the package (module docstring, Speed), or
+    None when the request is not the default one."""
+    if sentences != DEFAULT_SENTENCES or seed != 0:
+        return None
+    path = SHIPPED_SCRIPTS / f"demo_script_{language}.txt"
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError:
+        return None
+    lines = [line for line in lines if line.strip()]
+    return lines if len(lines) == sentences else None
+
+
 def read_ground_truth(path: str | Path) -> dict[str, np.ndarray]:
     """The columns of a ``.lips.csv`` file as arrays."""
     with Path(path).open(encoding="utf-8") as f:
@@ -216,7 +295,7 @@ def build_demo_corpus(
     seed : int
         Seeds the built-in pool, head motion and blinks.
     workers : int
-        Measuring processes of the indexer.
+        Processes that render the sentences and then measure the recordings (one pool).
     speech : bool, optional
         Use espeak-ng (timings and audio); default: when ``unitsel.speech.espeak`` is available.
     texts : iterable of str, optional
@@ -224,8 +303,6 @@ def build_demo_corpus(
     """
     from corpus_tools.build import RecordingJob, build_corpus
     from corpus_tools.design import design_script
-    from unitsel.parametric.demo_speaker import DemoSpeaker
-    from unitsel.parametric.dvm import DynamicVisemeModel
     from unitsel.text import get_language
 
     log = log or (lambda message: None)
@@ -252,13 +329,14 @@ def build_demo_corpus(
     folder = recordings_folder(output)
     _clear_recordings(folder)
 
-    if texts is None:
+    if texts is None and shipped_script(language, sentences, seed) is None:
         script = design_script("builtin", sentences, language, seed)
         chosen, summary = script.sentences, script.coverage.summary(per_label=False)
     else:
         from corpus_tools.design import coverage, make_candidates
 
-        candidates, skipped = make_candidates(list(texts), language, "the given sentences")
+        given = list(texts) if texts is not None else shipped_script(language, sentences, seed)
+        candidates, skipped = make_candidates(given, language, "the given sentences")
         if skipped:
             raise UnitselError(skipped[0])
         chosen = [c.text for c in candidates]
@@ -266,20 +344,23 @@ def build_demo_corpus(
     timings["design"] = time.perf_counter() - clock
 
     (folder / "script.txt").write_text("".join(f"{s}\n" for s in chosen), encoding="utf-8")
-    tick = time.perf_counter()
-    speaker, model = DemoSpeaker(seed=seed), DynamicVisemeModel(language)
-    recordings = []
-    for k, text in enumerate(chosen):
-        recordings.append(render_recording(text, folder / f"demo_{k:03d}", language,
-                                           seed * 100003 + k, use_speech, speaker, model))
-        log(f"rendered {recordings[-1].video.name}: {text}")
-    timings["render"] = time.perf_counter() - tick
+    with contextlib.ExitStack() as stack:
+        pool = None
+        if workers > 1:
+            from corpus_tools.pool import PRELOAD, MeasurePool
 
-    tick = time.perf_counter()
-    jobs = [RecordingJob(r.video, r.alignment) for r in recordings]
-    result = build_corpus(jobs, language, output, workers=workers, show_progress=show_progress,
-                          log=log)
-    timings["index"] = time.perf_counter() - tick
+            pool = stack.enter_context(MeasurePool(workers, show_progress,
+                                                   preload=(PRELOAD, DEMO_PRELOAD)))
+        tick = time.perf_counter()
+        recordings = render_recordings(chosen, folder, language, seed, use_speech, pool,
+                                       show_progress, log)
+        timings["render"] = time.perf_counter() - tick
+
+        tick = time.perf_counter()
+        jobs = [RecordingJob(r.video, r.alignment) for r in recordings]
+        result = build_corpus(jobs, language, output, workers=workers,
+                              show_progress=show_progress, log=log, measurer=pool)
+        timings["index"] = time.perf_counter() - tick
     timings["total"] = time.perf_counter() - clock
     return DemoCorpusResult(output, folder, recordings, result, summary, use_speech, timings)
 
@@ -293,7 +374,10 @@ __all__ = [
     "build_demo_corpus",
     "read_ground_truth",
     "recordings_folder",
+    "render_job",
     "render_recording",
+    "render_recordings",
+    "shipped_script",
     "speech_available",
     "write_video",
 ]

@@ -30,6 +30,7 @@ written in one place, the build's own process, through the one corpus writer.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import threading
@@ -91,7 +92,8 @@ def _init_worker(slots: Any, lock: Any, parent: int) -> None:
     one_thread_per_worker()
     from unitsel.face.tracker import load_face_models
 
-    load_face_models()
+    with contextlib.suppress(UnitselError):  # a missing model: each job reports it
+        load_face_models()
     if lock is not None:
         from tqdm import tqdm
 
@@ -225,7 +227,8 @@ def start_method() -> str:
 class MeasurePool(LocalMeasurer):
     """``workers`` processes that measure recordings (module docstring); started here."""
 
-    def __init__(self, workers: int, show_progress: bool = False):
+    def __init__(self, workers: int, show_progress: bool = False,
+                 preload: Sequence[str] = (PRELOAD,)):
         from concurrent.futures import ProcessPoolExecutor
         from multiprocessing import get_context
 
@@ -234,7 +237,7 @@ class MeasurePool(LocalMeasurer):
         self.method = start_method()
         context = get_context(self.method)
         if self.method == "forkserver":  # (applies when this process starts its fork server)
-            context.set_forkserver_preload([PRELOAD])
+            context.set_forkserver_preload(list(preload))
         slots = context.Value("i", 0)
         lock = None
         if show_progress:  # one lock (made in the pool's context) for every process's bars
@@ -250,6 +253,11 @@ class MeasurePool(LocalMeasurer):
 
     def face_sizes(self, videos: Sequence[Path]) -> list[float]:
         return list(self.pool.map(probe_face_size, [str(v) for v in videos]))
+
+    def map(self, function: Callable, *arguments: Sequence) -> Iterator:
+        """``function`` over ``arguments`` on the workers, results in order (any picklable
+        module-level function: the demo corpus renders its recordings this way)."""
+        return self.pool.map(function, *arguments)
 
     def measure(self, videos: Sequence[Path], geometry: PatchGeometry) -> Iterator[Measured]:
         return in_order(lambda v: self.pool.submit(_pool_job, v, geometry, self.show_progress),

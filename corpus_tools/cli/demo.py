@@ -25,7 +25,8 @@ def add_demo_corpus_command(subparsers: argparse._SubParsersAction) -> argparse.
     p.add_argument("--seed", type=int, default=0, help="seed of the script, head motion and "
                    "blinks (default 0)")
     p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="measuring processes of the indexer (default 1)")
+                   help="processes that render the sentences and measure the recordings "
+                   "(default 1)")
     p.add_argument("--no-speech", action="store_true",
                    help="time the units with the duration model, no audio")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")

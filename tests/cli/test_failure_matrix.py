@@ -623,6 +623,16 @@ def _children(pid: int) -> list[tuple[int, str]]:
     return found
 
 
+def _descendants(pid: int) -> list[tuple[int, str]]:
+    """``(pid, start time)`` of the processes below ``pid``, at any depth."""
+    found, todo = [], [pid]
+    while todo:
+        children = _children(todo.pop())
+        found += children
+        todo += [child for child, _ in children]
+    return found
+
+
 def _alive(pid: int, start: str) -> bool:
     try:
         fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -649,7 +659,7 @@ def test_kill_9_of_a_two_worker_build_leaves_no_process_and_the_old_corpus(
                 tmp_path.glob(".C.corpus.tmp-*/patches.npy")):
             time.sleep(0.05)
         time.sleep(1.0)  # the workers are measuring
-        kids = _children(proc.pid)
+        kids = _descendants(proc.pid)  # the fork server's workers are grandchildren
         assert proc.poll() is None and len(kids) >= 2, "the build ended before the kill"
         os.kill(proc.pid, signal.SIGKILL)
     finally:

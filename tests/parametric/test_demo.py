@@ -316,3 +316,17 @@ def test_demo_corpus_refuses_foreign_folders(tmp_path):
     with pytest.raises(UnitselError, match=r"holiday\.mp4"):
         demo_corpus.build_demo_corpus(tmp_path / "new", sentences=1, speech=False)
     assert (folder / "holiday.mp4").exists()
+
+
+@pytest.mark.data  # the design runs the front end over the 3000 sentences of the pool (~20 s)
+@pytest.mark.parametrize("language", ["zh", "en"])
+def test_the_shipped_demo_scripts_are_what_the_design_chooses(language):
+    from corpus_tools.design import design_script
+
+    shipped = demo_corpus.shipped_script(language, demo_corpus.DEFAULT_SENTENCES, 0)
+    designed = design_script("builtin", demo_corpus.DEFAULT_SENTENCES, language, 0)
+    assert shipped == designed.sentences, (
+        f"regenerate corpus_tools/data/demo_script_{language}.txt with design_script('builtin', "
+        f"{demo_corpus.DEFAULT_SENTENCES}, {language!r}, 0).write(PATH)")
+    assert demo_corpus.shipped_script(language, 12, 0) is None
+    assert demo_corpus.shipped_script(language, demo_corpus.DEFAULT_SENTENCES, 1) is None
