@@ -386,6 +386,8 @@ def build_corpus(
         raise BuildError(_in_order(result.failures, jobs), total, output)
     # the workers start once, before the first recording, and measure every recording
     given = measurer
+    if dask is None:  # no more processes than recordings (one: measured here)
+        workers = min(workers, len(ready))
     with contextlib.nullcontext(given) if given else open_measurer(workers, show_progress,
                                                                    dask) as measurer:
         # the face-size probe reads videos and loads dlib's models: its errors are not the
