@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from corpus_tools.cli.main import parse_args as corpus_tools_args
+from corpus_tools.cli.commands import parse_args as corpus_tools_args
 from unitsel.cli.main import build_parser
 
 README = Path(__file__).resolve().parents[1] / "README.md"

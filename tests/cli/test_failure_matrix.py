@@ -61,7 +61,7 @@ def run_in_process(capsys, tool: str, *args) -> tuple[int, str, str]:
     if tool == "unitsel":
         from unitsel.cli.main import main
     else:
-        from corpus_tools.cli.main import main
+        from corpus_tools.cli.commands import main
     capsys.readouterr()
     status = main([str(a) for a in args])
     out, err = capsys.readouterr()
