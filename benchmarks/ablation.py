@@ -139,7 +139,8 @@ def evaluate(folds: int, every: int, log=print) -> dict:
     names = sorted(p.stem for p in (GRID / "align").glob("*.align"))
     paths = fold_corpora(names, folds)
     table: dict[str, dict[str, list[float]]] = {s.name: {m: [] for m in METRICS} for s in steps()}
-    work = Path(tempfile.mkdtemp(prefix="unitsel-ablation-"))
+    scratch = tempfile.TemporaryDirectory(prefix="unitsel-ablation-")
+    work = Path(scratch.name)
     clock = time.perf_counter()
     for k, path in enumerate(paths):
         held = [n for i, n in enumerate(names) if i % folds == k][::every]
@@ -181,6 +182,7 @@ def evaluate(folds: int, every: int, log=print) -> dict:
                 log(f"fold {k} {name} ({time.perf_counter() - clock:.0f} s)")
             for synth in synths.values():
                 synth.close()
+    scratch.cleanup()
     return table
 
 

@@ -201,11 +201,13 @@ def check_alignment_fits(utterance: Utterance, track: RecordingTrack, alignment:
 
 
 def clip_alignment(utterance: Utterance, end: float) -> Utterance:
-    """``utterance`` cut at ``end`` s (units that start there or later dropped, but the first)."""
+    """``utterance`` cut at ``end`` s (units and words that start there or later dropped, but
+    the first of each)."""
     units = tuple(replace(u, start=min(u.start, end), end=min(u.end, end))
                   for k, u in enumerate(utterance.units) if k == 0 or u.start < end)
     return replace(utterance, units=units, words=tuple(
-        replace(w, start=min(w.start, end), end=min(w.end, end)) for w in utterance.words))
+        replace(w, start=min(w.start, end), end=min(w.end, end))
+        for k, w in enumerate(utterance.words) if k == 0 or w.start < end))
 
 
 def unit_clips(utterance: Utterance, track: RecordingTrack) -> list[UnitClip]:
@@ -593,11 +595,6 @@ def pair_folder(folder: Path) -> tuple[list[RecordingJob], list[BuildFailure]]:
         else:
             jobs.append(RecordingJob(video, alignment))
     return jobs, failures
-
-
-def default_workers() -> int:
-    """Half the CPUs (at least one): one process writes while the others measure."""
-    return max(1, (os.cpu_count() or 2) // 2)
 
 
 __all__ = [

@@ -157,6 +157,16 @@ def probe_face_size(video: str) -> float:
     return face_size(Path(video))
 
 
+def worker_deaths() -> tuple[type[BaseException], ...]:
+    """The exceptions a future raises when its worker process died (not a bug of ours)."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    deaths: tuple[type[BaseException], ...] = (BrokenProcessPool,)
+    distributed = sys.modules.get("distributed")  # only a Dask build has imported it
+    killed = getattr(distributed, "KilledWorker", None)
+    return (*deaths, killed) if killed is not None else deaths
+
+
 def in_order(submit: Callable[[str], Any], result: Callable[[Any], Measured],
              videos: Sequence[Path], window: int) -> Iterator[Measured]:
     """Results of ``videos`` in input order, at most ``window`` submitted and not yet taken."""
@@ -191,6 +201,16 @@ class LocalMeasurer:
         measured, seconds = timed
         self.cpu_seconds += seconds
         return measured
+
+    def _taken_from(self, future) -> Measured:
+        """A worker's result, or the recording's failure when its worker died with it (killed,
+        out of memory: a broken pool, Dask's KilledWorker), which is no bug of the input."""
+        try:
+            timed = future.result()
+        except worker_deaths() as error:
+            return "error", (f"the worker measuring it died ({type(error).__name__}: {error}); "
+                             "if it was out of memory, build with fewer --workers")
+        return self._taken(timed)
 
     def face_sizes(self, videos: Sequence[Path]) -> list[float]:
         from corpus_tools.measure import face_size
@@ -261,7 +281,7 @@ class MeasurePool(LocalMeasurer):
 
     def measure(self, videos: Sequence[Path], geometry: PatchGeometry) -> Iterator[Measured]:
         return in_order(lambda v: self.pool.submit(_pool_job, v, geometry, self.show_progress),
-                        lambda future: self._taken(future.result()), videos,
+                        self._taken_from, videos,
                         WINDOW_PER_WORKER * self.workers)
 
     def close(self) -> None:
@@ -292,8 +312,9 @@ class DaskMeasurer(LocalMeasurer):
                                             processes=True, dashboard_address=None)
                 self.client = Client(self.cluster)
             else:
-                self.client = Client(scheduler, timeout=30)
-        except (OSError, TimeoutError) as error:
+                self.client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError, TypeError) as error:  # ValueError: a bad
+            # address ("unknown address scheme")
             self.close()
             raise UnitselError(f"cannot reach the Dask scheduler {scheduler}: {error}") from None
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})) or workers)
@@ -304,7 +325,7 @@ class DaskMeasurer(LocalMeasurer):
 
     def measure(self, videos: Sequence[Path], geometry: PatchGeometry) -> Iterator[Measured]:
         return in_order(lambda v: self.client.submit(_dask_job, v, geometry, pure=False),
-                        lambda future: self._taken(future.result()), videos,
+                        self._taken_from, videos,
                         WINDOW_PER_WORKER * self.workers)
 
     def close(self) -> None:

@@ -72,12 +72,13 @@ def _add_build(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--keep-going", action="store_true",
                    help="index the recordings that can be and list the others (default: a "
                    "failure writes nothing)")
-    p.add_argument("--dask", action="store_true",
-                   help="measure on a Dask LocalCluster of N (--workers) processes; this "
-                   "process writes the corpus (needs pip install 'unitsel[dask]')")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="measure on the Dask cluster of this scheduler (tcp://HOST:8786); "
-                   "every worker must see the recordings at the same paths")
+    engine = p.add_mutually_exclusive_group()
+    engine.add_argument("--dask", action="store_true",
+                        help="measure on a Dask LocalCluster of N (--workers) processes; this "
+                        "process writes the corpus (needs pip install 'unitsel[dask]')")
+    engine.add_argument("--scheduler", metavar="ADDRESS",
+                        help="measure on the Dask cluster of this scheduler (tcp://HOST:8786); "
+                        "every worker must see the recordings at the same paths")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     p.set_defaults(run=_run_build, command="build")
     return p
@@ -203,6 +204,10 @@ def _run_build(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise UnitselError(f"--workers must be at least 1, got {args.workers}")
     check_corpus_output(args.output, args.append)
+    if args.dask or args.scheduler:  # before any alignment is read or made
+        from unitsel.batch.dask import check_distributed
+
+        check_distributed()
     if args.transcript:
         jobs, failures = aligned_jobs(args.inputs, args.transcript, args.lang,
                                       Path(args.output))

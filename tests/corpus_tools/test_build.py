@@ -664,3 +664,17 @@ def test_keep_going_with_nothing_indexable_exits_2(tmp_path):
                      "--lang", "en", "-o", tmp_path / "C", "-q")
     assert result.returncode == 2 and "nothing was written" in result.stderr, result.stderr
     assert not (tmp_path / "C").exists()
+
+
+def test_a_mistyped_scheduler_address_is_one_line(small, tmp_path):
+    """``http://`` is no Dask address scheme: distributed raises ValueError, not OSError."""
+    pytest.importorskip("distributed", reason="Dask distributed (the 'dask' extra) is needed")
+    folder, _ = small
+    bad = run_cli("build", folder, "--lang", "en", "-o", tmp_path / "E",
+                  "--scheduler", "http://127.0.0.1:8786", "-q", timeout=120)
+    assert bad.returncode == 2, bad.stderr
+    assert "http://127.0.0.1:8786" in bad.stderr and "Traceback" not in bad.stderr
+    assert not (tmp_path / "E").exists()
+    both = run_cli("build", folder, "--lang", "en", "-o", tmp_path / "F", "--dask",
+                   "--scheduler", "tcp://127.0.0.1:9", "-q")
+    assert both.returncode == 2 and "not allowed with" in both.stderr, both.stderr

@@ -43,7 +43,8 @@ def run_on_dask(jobs: Sequence[Job], settings: BatchSettings, workers: int,
         else:
             try:
                 client = distributed.Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as error:
+            except (OSError, TimeoutError, ValueError, TypeError) as error:  # ValueError: a bad
+                # address ("unknown address scheme")
                 raise UnitselError(f"--scheduler {scheduler}: cannot reach the Dask "
                                    f"scheduler ({error})") from None
         with client:

@@ -93,7 +93,7 @@ def worker_synthesizer(settings: BatchSettings):
     if cache is None:
         cache = _LOCAL.synthesizers = {}
         atexit.register(close_synthesizers, cache)
-    key = (settings.corpus, settings.alpha, settings.beta)
+    key = settings.corpus  # alpha and beta are set per job (render_job)
     if key not in cache:
         from unitsel.corpus import Corpus
         from unitsel.synthesizer import Synthesizer
@@ -263,8 +263,10 @@ def _run_local_pool(jobs: Sequence[Job], settings: BatchSettings, workers: int,
                             "again to retry it")))
                 if broken and not running:
                     break
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+        except KeyboardInterrupt:  # do not wait for the jobs in flight: the workers watch this
+            pool.shutdown(wait=False, cancel_futures=True)  # process and exit when it does
+            raise
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 # --- the summary -------------------------------------------------------------------------------

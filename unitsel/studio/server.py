@@ -113,11 +113,21 @@ async def _read(request: Request, language: str):
     """The :class:`~unitsel.studio.jobs.StudioRequest` of a JSON body or a multipart form."""
     kind = request.headers.get("content-type", "")
     if kind.startswith("multipart/form-data"):
-        form = await request.form(max_files=3, max_fields=20, max_part_size=MAX_UPLOAD_BYTES)
+        from starlette.exceptions import HTTPException
+
+        try:
+            form = await request.form(max_files=3, max_fields=20,
+                                      max_part_size=MAX_UPLOAD_BYTES)
+        except HTTPException as error:  # too many files or fields, a field too long
+            raise UnitselError(f"the upload was refused: {error.detail} (send at most an "
+                               "alignment, its audio and the recording)") from None
         fields: dict[str, Any] = {}
         files: dict[str, Upload] = {}
         for key, value in form.multi_items():
             if hasattr(value, "read"):
+                if value.size is not None and value.size > MAX_UPLOAD_BYTES:
+                    raise UnitselError(f"{value.filename}: {value.size // 2**20} MB; uploads "
+                                       f"are files of at most {MAX_UPLOAD_BYTES // 2**20} MB")
                 if value.filename:
                     files[key] = Upload(value.filename, await value.read())
             else:
