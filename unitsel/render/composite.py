@@ -27,8 +27,9 @@ Resampling compensation
     calibrated on *corpus* recordings resynthesised from their own clips (no joins), where the
     output should be exactly as sharp as its source frames: Laplacian variance in the mouth
     box over the source frame's, median over frames (``benchmarks.measuring.source_sharpness``),
-    on three GRID recordings of a fold corpus: 0.88 at ``a = 0``, 0.94 at 0.1, 1.02 at 0.2. The
-    held-out figures it gives are in README's results.
+    on three GRID recordings of a fold corpus: 0.88 at ``a = 0``, 0.94 at 0.1, 1.02 at 0.2 (with
+    a full Gaussian), 1.02 with the 5x5 kernel used here at 0.17. The held-out figures it gives
+    are in README's results.
 
 Mask
     The feathered lower-face mask of :func:`unitsel.face.canonical.lower_face_mask`, bounded by a
