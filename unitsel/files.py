@@ -31,8 +31,11 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 from unitsel.errors import UnitselError
+
+T = TypeVar("T")
 
 #: Seconds after which a temporary file of a live PID (or of no PID) counts as left behind.
 STALE_AGE = 24 * 3600.0
@@ -228,6 +231,45 @@ def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
         os.replace(tmp, target)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def cached(path: Path, load: Callable[[Path], T], build: Callable[[], T],
+           save: Callable[[T, Path], None]) -> T:
+    """A value kept in a file of the user cache: ``load(path)``, or, when that fails with
+    ``OSError`` or ``ValueError`` (missing, damaged, of another version), ``build()``, saved
+    with ``save(value, tmp)`` (:func:`write_atomically`) for the next process. A cache that
+    cannot be written is left out: the built value is returned all the same."""
+    try:
+        return load(path)
+    except (OSError, ValueError):
+        pass
+    value = build()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomically(path, lambda tmp: save(value, tmp))
+    except OSError:
+        pass
+    return value
+
+
+def map_file(path: Path):
+    """A read-only memory map (:class:`mmap.mmap`) of the whole file ``path`` (``ValueError``
+    when it is empty)."""
+    import mmap
+
+    with open(path, "rb") as stream:
+        return mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ)
+
+
+def package_version(name: str) -> str:
+    """The installed version of the distribution ``name`` (``"?"`` when unknown): part of the
+    key of what the user cache keeps for it."""
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return "?"
 
 
 def user_cache_dir() -> Path:

@@ -40,6 +40,7 @@ The morph
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -90,40 +91,31 @@ def delaunay_triangles(vertices: np.ndarray) -> np.ndarray:
     not import ``scipy.spatial`` (0.3-1 s). A cache that cannot be read or written is
     ignored."""
     import hashlib
-    import importlib.metadata
 
-    from unitsel.files import user_cache_dir, write_atomically
+    from unitsel.files import cached, package_version, user_cache_dir
 
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
-    try:
-        scipy_version = importlib.metadata.version("scipy")
-    except importlib.metadata.PackageNotFoundError:
-        scipy_version = "?"
     key = hashlib.sha1(vertices.tobytes() + str(vertices.shape).encode()
-                       + scipy_version.encode()).hexdigest()
-    path = user_cache_dir() / "mesh" / f"{key}.npy"
-    try:
+                       + package_version("scipy").encode()).hexdigest()
+
+    def load(path: Path) -> np.ndarray:
         triangles = np.load(path, allow_pickle=False)
-        if (triangles.ndim == 2 and triangles.shape[1] == 3 and triangles.dtype == np.int64
-                and len(triangles) and triangles.min() >= 0 and
-                triangles.max() < len(vertices)):
-            return triangles
-    except (OSError, ValueError):
-        pass
-    from scipy.spatial import Delaunay
+        if not (triangles.ndim == 2 and triangles.shape[1] == 3 and triangles.dtype == np.int64
+                and len(triangles) and triangles.min() >= 0
+                and triangles.max() < len(vertices)):
+            raise ValueError(f"{path}: not triangles of these vertices")
+        return triangles
 
-    triangles = Delaunay(vertices).simplices.astype(np.int64)
+    def build() -> np.ndarray:
+        from scipy.spatial import Delaunay
 
-    def save(tmp) -> None:
+        return Delaunay(vertices).simplices.astype(np.int64)
+
+    def save(triangles: np.ndarray, tmp: Path) -> None:
         with open(tmp, "wb") as file:
             np.save(file, triangles)
 
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_atomically(path, save)
-    except OSError:
-        pass
-    return triangles
+    return cached(user_cache_dir() / "mesh" / f"{key}.npy", load, build, save)
 
 
 @dataclass(frozen=True, eq=False)

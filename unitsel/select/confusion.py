@@ -476,37 +476,32 @@ def default_trees(language: str) -> ConfusionTrees:
     version) and read back from there: a selection that backs off then need not import
     ``scipy.cluster`` (0.3-1 s). A cache that cannot be read or written is ignored."""
     import hashlib
-    import importlib.metadata
 
-    from unitsel.files import user_cache_dir, write_atomically
+    from unitsel.files import cached, package_version, user_cache_dir
 
     inventory = get_language(language)
     features = default_features(language)
     groups = {name: {u: np.asarray(features[u], dtype=np.float64).tolist()
                      for u in inventory.labels(name)} for name in inventory.trees}
-    try:
-        scipy_version = importlib.metadata.version("scipy")
-    except importlib.metadata.PackageNotFoundError:
-        scipy_version = "?"
-    key = hashlib.sha1(json.dumps([inventory.code, groups, FORMAT_VERSION, scipy_version]
-                                  ).encode()).hexdigest()[:20]
-    path = user_cache_dir() / "trees" / f"default-{inventory.code}-{key}.json"
-    try:
-        cached = ConfusionTrees.from_dict(json.loads(path.read_text(encoding="utf-8")))
-        if cached.source == "default" and set(cached.trees) == set(groups):
-            return cached
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    trees = ConfusionTrees(inventory.code, {
-        name: ConfusionTree.from_features(name, group) for name, group in groups.items()
-    }, source="default")
-    text = trees.to_json()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_atomically(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
-    except OSError:
-        pass
-    return trees
+    key = hashlib.sha1(json.dumps([inventory.code, groups, FORMAT_VERSION,
+                                   package_version("scipy")]).encode()).hexdigest()[:20]
+
+    def load(path: Path) -> ConfusionTrees:
+        try:
+            trees = ConfusionTrees.from_dict(json.loads(path.read_text(encoding="utf-8")))
+        except (KeyError, TypeError) as error:
+            raise ValueError(f"{path}: {error}") from None
+        if trees.source != "default" or set(trees.trees) != set(groups):
+            raise ValueError(f"{path}: not the default trees of {inventory.code}")
+        return trees
+
+    def build() -> ConfusionTrees:
+        return ConfusionTrees(inventory.code, {
+            name: ConfusionTree.from_features(name, group) for name, group in groups.items()
+        }, source="default")
+
+    return cached(user_cache_dir() / "trees" / f"default-{inventory.code}-{key}.json", load,
+                  build, lambda trees, tmp: tmp.write_text(trees.to_json(), encoding="utf-8"))
 
 
 # --- corpus trees ---------------------------------------------------------------------------

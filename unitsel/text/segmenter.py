@@ -25,14 +25,13 @@ import importlib.metadata
 import importlib.util
 import math
 import mmap
-import os
 import re
 import struct
 import sys
 from collections.abc import Iterator
 from pathlib import Path
 
-from unitsel.files import user_cache_dir, write_atomically
+from unitsel.files import cached, map_file, user_cache_dir
 
 FORMAT = 1
 MAGIC = b"UNITSELJIEBA" + bytes([FORMAT]) + b"\0\0\0"
@@ -207,25 +206,9 @@ def table_path() -> Path:
 @functools.cache
 def word_table() -> WordTable:
     """The table of the installed jieba, built into the user cache on first use."""
-    path = table_path()
-    try:
-        return _open(path)
-    except (OSError, ValueError):
-        pass
-    data = encode_table(*read_jieba_dict(jieba_dict_file()))
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_atomically(path, lambda temporary: temporary.write_bytes(data))
-        return _open(path)
-    except (OSError, ValueError):
-        return WordTable(data)  # a read-only cache: this process keeps it in memory
-
-
-def _open(path: Path) -> WordTable:
-    with open(path, "rb") as stream:
-        if os.fstat(stream.fileno()).st_size < _HEADER.size:
-            raise ValueError(f"{path}: truncated")
-        return WordTable(mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ))
+    return cached(table_path(), lambda path: WordTable(map_file(path)),
+                  lambda: WordTable(encode_table(*read_jieba_dict(jieba_dict_file()))),
+                  lambda table, tmp: tmp.write_bytes(table._data))
 
 
 def cut(sentence: str) -> list[str]:
