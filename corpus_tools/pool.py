@@ -299,24 +299,11 @@ class DaskMeasurer(LocalMeasurer):
     """
 
     def __init__(self, scheduler: str, workers: int = 2, show_progress: bool = False):
+        from unitsel.batch.dask import open_client
+
         super().__init__(show_progress)
-        try:
-            from distributed import Client, LocalCluster
-        except ImportError:
-            raise UnitselError("--dask and --scheduler need Dask distributed: pip install "
-                               "'unitsel[dask]'") from None
-        self.cluster = None
-        try:
-            if scheduler == LOCAL_CLUSTER:
-                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                            processes=True, dashboard_address=None)
-                self.client = Client(self.cluster)
-            else:
-                self.client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError, TypeError) as error:  # ValueError: a bad
-            # address ("unknown address scheme")
-            self.close()
-            raise UnitselError(f"cannot reach the Dask scheduler {scheduler}: {error}") from None
+        self.client, self.cluster = open_client(None if scheduler == LOCAL_CLUSTER
+                                                else scheduler, workers)
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})) or workers)
 
     def face_sizes(self, videos: Sequence[Path]) -> list[float]:

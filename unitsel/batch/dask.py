@@ -29,24 +29,38 @@ def check_distributed():
     return distributed
 
 
+def open_client(scheduler: str | None, workers: int):
+    """``(client, cluster)``: a ``distributed.Client`` of the scheduler at the address
+    ``scheduler``, or, when it is None, of a new ``LocalCluster`` of ``workers`` processes of
+    one thread each (``cluster``; None for an address). The caller closes both (the cluster
+    after the client). Used by ``unitsel batch`` and ``corpus-tools build``.
+
+    Raises
+    ------
+    UnitselError
+        Without distributed installed, or when the scheduler cannot be reached (a wrong
+        address scheme included).
+    """
+    distributed = check_distributed()
+    if scheduler is None:
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                           processes=True, dashboard_address=None,
+                                           silence_logs=logging.WARNING)
+        return distributed.Client(cluster), cluster
+    try:
+        return distributed.Client(scheduler, timeout="10s"), None
+    except (OSError, TimeoutError, ValueError, TypeError) as error:  # ValueError: a bad
+        # address ("unknown address scheme")
+        raise UnitselError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+                           f"{scheduler} ({error})") from None
+
+
 def run_on_dask(jobs: Sequence[Job], settings: BatchSettings, workers: int,
                 scheduler: str | None, record: Callable[[JobOutcome], None]) -> None:
     """Run ``jobs`` on a Dask cluster, calling ``record`` with each outcome as it arrives."""
     distributed = check_distributed()
-    cluster = None
+    client, cluster = open_client(scheduler, workers)
     try:
-        if scheduler is None:
-            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
-                                               processes=True, dashboard_address=None,
-                                               silence_logs=logging.WARNING)
-            client = distributed.Client(cluster)
-        else:
-            try:
-                client = distributed.Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError, ValueError, TypeError) as error:  # ValueError: a bad
-                # address ("unknown address scheme")
-                raise UnitselError(f"--scheduler {scheduler}: cannot reach the Dask "
-                                   f"scheduler ({error})") from None
         with client:
             batch = uuid.uuid4().hex[:12]  # keys unique to this batch on a shared scheduler
             futures = {client.submit(render_job, job, settings, pure=False,
@@ -66,4 +80,4 @@ def run_on_dask(jobs: Sequence[Job], settings: BatchSettings, workers: int,
             cluster.close()
 
 
-__all__ = ["check_distributed", "run_on_dask"]
+__all__ = ["check_distributed", "open_client", "run_on_dask"]
