@@ -10,17 +10,17 @@ written in one place, the build's own process, through the one corpus writer.
 :class:`LocalMeasurer`
     Measures in this process (``--workers 1``).
 :class:`MeasurePool`
-    ``N`` worker processes that start once, before the first recording, and stay: each has
-    dlib's models loaded once, runs OpenCV on one thread (the workers already fill the cores),
-    watches its parent and exits within :data:`PARENT_POLL` seconds of its death. Where the
-    platform has a fork server (Linux, macOS), the workers are forked from it after it has
-    imported the measuring code and loaded the models once (:data:`PRELOAD`), so each starts
-    in milliseconds and shares the models' memory; spawned workers would spend ~3 s of CPU each
-    on imports and the 100 MB predictor, a third of a 40-clip build on two cores. (Forking the
-    build's own process instead is not safe: a worker hangs in OpenCV when the parent had used
-    OpenCV's threads.) Recordings are streamed to the workers, at most
-    :data:`WINDOW_PER_WORKER` measured tracks per worker waiting at a time, and the build
-    writes one recording while the workers measure the next ones.
+    ``N`` worker processes that start once, before the first recording, and stay: each has dlib's
+    models loaded once, runs OpenCV on one thread (the workers already fill the cores), watches its
+    parent and exits within :data:`unitsel.files.PARENT_POLL` seconds of its death. Where the
+    platform has a fork server (Linux, macOS), the workers are forked from it after it has imported
+    the measuring code and loaded the models once (:data:`PRELOAD`), so each starts in milliseconds
+    and shares the models' memory; spawned workers would spend ~3 s of CPU each on imports and the
+    100 MB predictor, a third of a 40-clip build on two cores. (Forking the build's own process
+    instead is not safe: a worker hangs in OpenCV when the parent had used OpenCV's threads.)
+    Recordings are streamed to the workers, at most :data:`WINDOW_PER_WORKER` measured tracks per
+    worker waiting at a time, and the build writes one recording while the workers measure the
+    next ones.
 :class:`DaskMeasurer`
     Maps recordings to the workers of a Dask distributed cluster (``pip install
     'unitsel[dask]'``): a ``LocalCluster`` of ``N`` single-threaded worker processes, or the
@@ -33,7 +33,6 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -41,6 +40,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from unitsel.errors import UnitselError
+from unitsel.files import watch_parent
 
 if TYPE_CHECKING:
     from corpus_tools.recording import RecordingTrack
@@ -48,32 +48,12 @@ if TYPE_CHECKING:
 
 Measured = tuple[str, "RecordingTrack | str"]
 
-#: Seconds between a worker's looks at its parent.
-PARENT_POLL = 0.25
 #: Measured tracks that may wait for the writer, per worker.
 WINDOW_PER_WORKER = 2
 #: Where ``--dask`` without ``--scheduler`` runs: a LocalCluster on this machine.
 LOCAL_CLUSTER = "local"
 
 _worker_slot = 0
-
-
-def watch_parent(parent: int, poll: float = PARENT_POLL) -> None:
-    """Exit this process as soon as the build ``parent`` is gone (even after ``kill -9``): a
-    daemon thread that polls every ``poll`` seconds whether this process's parent changed (it
-    was handed to init) or ``parent`` — the parent itself, or the build that started the fork
-    server this process was forked from — no longer runs; portable to every POSIX system (no
-    ``prctl``)."""
-    from unitsel.files import pid_alive
-
-    first = os.getppid()
-
-    def watch() -> None:
-        while os.getppid() == first and (first == parent or pid_alive(parent)):
-            time.sleep(poll)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
 
 
 def one_thread_per_worker() -> None:
@@ -345,5 +325,4 @@ __all__ = [
     "open_measurer",
     "probe_face_size",
     "start_method",
-    "watch_parent",
 ]

@@ -80,6 +80,28 @@ def pid_alive(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
+#: Seconds between a worker's looks at its parent (:func:`watch_parent`).
+PARENT_POLL = 0.25
+
+
+def watch_parent(parent: int, poll: float = PARENT_POLL) -> None:
+    """Exit this (worker) process as soon as ``parent`` is gone, even after ``kill -9``: a
+    daemon thread polls every ``poll`` seconds whether this process's parent changed (it was
+    handed to init) or ``parent`` — the parent itself, or the process that started the fork
+    server this one was forked from — no longer runs. Portable to every POSIX system (no
+    ``prctl``)."""
+    import threading
+
+    first = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == first and (first == parent or pid_alive(parent)):
+            time.sleep(poll)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
 def is_stream(path: str | os.PathLike) -> bool:
     """Whether ``path`` is written in place, streamed: ``-``, anything under ``/dev/`` or
     ``/proc/``, or an existing FIFO, character device or socket (symlinks followed)."""

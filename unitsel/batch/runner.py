@@ -33,9 +33,7 @@ from typing import Any
 
 from unitsel.batch.jobs import InvalidJob, Job
 from unitsel.errors import UnitselError
-
-#: Seconds between a local worker's checks that the batch process still runs.
-PARENT_POLL = 0.5
+from unitsel.files import watch_parent
 
 #: Outcomes that count as success.
 SUCCESS = ("done", "skipped")
@@ -158,14 +156,7 @@ def _watch_parent(parent: int) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
     _LOCAL.synthesizers = None  # never a synthesiser (an open decoder) forked from the parent
-
-    def watch() -> None:
-        while True:
-            if os.getppid() != parent:
-                os._exit(1)
-            time.sleep(PARENT_POLL)
-
-    threading.Thread(target=watch, name="unitsel-watch-parent", daemon=True).start()
+    watch_parent(parent)
 
 
 # --- the batch ---------------------------------------------------------------------------------
