@@ -7,10 +7,14 @@ Rows are cumulative, each the one above plus one step:
    without shrinkage, symmetric join windows;
 2. **+ normalisation** — the search reads the mouth-normalised lips (corpus schema 2,
    :mod:`corpus_tools.normalise`);
-3. **+ guide** — β = :data:`unitsel.select.costs.DEFAULT_BETA` (the trajectory guide);
-4. **+ shrinkage** — hardness shrunk toward the inventory defaults
+3. **+ guide** — β = :data:`unitsel.select.costs.DEFAULT_BETA` (the trajectory guide as first
+   built: the plain context-weighted mean, contrast 1, no duration weight);
+4. **+ guide contrast and duration** — the guide's contrast and duration weight at their
+   defaults (:data:`unitsel.select.guide.DEFAULT_CONTRAST`,
+   :data:`unitsel.select.guide.DEFAULT_DURATION_SCALE`);
+5. **+ shrinkage** — hardness shrunk toward the inventory defaults
    (:data:`corpus_tools.stats.HARDNESS_PRIOR_CLIPS`), the corpus's stored hardness;
-5. **+ rendering fixes** — join windows that lean into the softer unit
+6. **+ rendering fixes** — join windows that lean into the softer unit
    (:func:`unitsel.render.timewarp.join_windows`): today's defaults.
 
 The folds and their corpora are :func:`benchmarks.tune_guide.fold_corpora`'s (sentence ``i``
@@ -56,17 +60,22 @@ class Step:
     beta: float
     shrinkage: bool
     lean_joins: bool
+    guide_contrast: float = 1.0
+    guide_duration_scale: float | None = None
 
 
 def steps() -> list[Step]:
     from unitsel.select.costs import DEFAULT_BETA
+    from unitsel.select.guide import DEFAULT_CONTRAST, DEFAULT_DURATION_SCALE
 
+    guide = {"guide_contrast": DEFAULT_CONTRAST, "guide_duration_scale": DEFAULT_DURATION_SCALE}
     return [
         Step("seed cost", False, 0.0, False, False),
         Step("+ normalisation", True, 0.0, False, False),
         Step("+ guide", True, DEFAULT_BETA, False, False),
-        Step("+ shrinkage", True, DEFAULT_BETA, True, False),
-        Step("+ rendering fixes", True, DEFAULT_BETA, True, True),
+        Step("+ guide contrast and duration", True, DEFAULT_BETA, False, False, **guide),
+        Step("+ shrinkage", True, DEFAULT_BETA, True, False, **guide),
+        Step("+ rendering fixes", True, DEFAULT_BETA, True, True, **guide),
     ]
 
 
@@ -157,7 +166,9 @@ def evaluate(folds: int, every: int, log=print) -> dict:
                 real_meter = meter.lip_tracks(video) if meter else None
                 for step in steps():
                     searched = corpus if step.normalised else measured
-                    lattice = build_lattice(searched, utt, hardness=hardness[step.shrinkage])
+                    lattice = build_lattice(searched, utt, hardness=hardness[step.shrinkage],
+                                            guide_contrast=step.guide_contrast,
+                                            guide_duration_scale=step.guide_duration_scale)
                     selection = lattice.select(beta=step.beta)
                     ph, pw = planned_track(corpus, lattice, selection.clips, n, fps)
                     result = synths[step.lean_joins].render(utt, selection)

@@ -1,5 +1,5 @@
-"""Choose the trajectory guide's weight beta (and its temperature tau) by k-fold
-cross-validation over every shared GRID sentence (DESIGN.md §4 "Trajectory guide", §8
+"""Choose the trajectory guide's weight beta (and its temperature tau, contrast and duration
+scale) by k-fold cross-validation over every shared GRID sentence (DESIGN.md §4 "Trajectory guide", §8
 "Tuning").
 
 The 286 sentences of ``../shared/data/grid_s1`` are split into ``K`` folds by sorted name
@@ -8,13 +8,15 @@ The 286 sentences of ``../shared/data/grid_s1`` are split into ``K`` folds by so
 alignment. The *planned* lip track — the chosen clips' measured inner-lip height and width on
 the frames the renderer's time-warp gives each output frame (:mod:`unitsel.corpus.clips`) — is
 compared with the sentence's own recording (measured by the same builder, taken from a fold
-corpus that holds it). Figures are mean ± standard error over all sentences; the guide's own
-prediction and the DVM with default targets are reported beside them.
+corpus that holds it). Figures are mean ± standard error over all sentences (``--tuning-only``:
+all but the ones the ablation reports); the guide's own prediction and the DVM with default
+targets are reported beside them.
 
 The rendered output is checked by the harness (``python -m benchmarks``), which uses the
 defaults chosen here.
 
-    python benchmarks/tune_guide.py [--folds 5] [--every 1] [--betas 0,0.5,1,2,4]
+    python benchmarks/tune_guide.py [--folds 5] [--every 1] [--betas 0,1,2,3]
+        [--contrasts 1,1.5,2] [--duration-scales none,0.5,0.25] [--tuning-only]
 """
 
 from __future__ import annotations
@@ -33,6 +35,9 @@ if __name__ == "__main__":
 
 GRID = ROOT.parent / "shared" / "data" / "grid_s1"
 CACHE = ROOT / "results" / "cv"
+REPORTED_EVERY = 4
+"""``benchmarks/ablation.py --every 4`` reports every 4th held-out sentence of each fold;
+``--tuning-only`` tunes on the others."""
 
 
 def fold_corpora(names: list[str], folds: int) -> list[Path]:
@@ -96,19 +101,25 @@ def correlation(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def run(folds: int, every: int, alphas: list[float], betas: list[float],
-        taus: list[float]) -> dict:
+        taus: list[float], contrasts: list[float] | None = None,
+        duration_scales: list[float | None] | None = None, tuning_only: bool = False) -> dict:
     from unitsel.alignment import read_alignment
     from unitsel.corpus import Corpus
     from unitsel.corpus.clips import output_frame_count
     from unitsel.parametric.dvm import DynamicVisemeModel
     from unitsel.select.lattice import build_lattice
 
+    contrasts = contrasts or [1.0]
+    duration_scales = duration_scales if duration_scales is not None else [None]
     names = sorted(p.stem for p in (GRID / "align").glob("*.align"))
     paths = fold_corpora(names, folds)
     scores: dict[str, list[tuple[float, float, int]]] = {}
     dvm = DynamicVisemeModel("en")
     for k, path in enumerate(paths):
-        held = [n for i, n in enumerate(names) if i % folds == k][::every]
+        fold = [n for i, n in enumerate(names) if i % folds == k]
+        if tuning_only:  # leave out what the ablation reports (every 4th of each fold)
+            fold = [n for j, n in enumerate(fold) if j % REPORTED_EVERY]
+        held = fold[::every]
         with Corpus.open(paths[(k + 1) % folds]) as other:
             truth = real_tracks(other, set(held))
         with Corpus.open(path) as corpus:
@@ -120,19 +131,26 @@ def run(folds: int, every: int, alphas: list[float], betas: list[float],
                 track = dvm.track(utterance, fps, n).lips()
                 scores.setdefault("DVM, default targets", []).append(
                     (correlation(track[:, 1], real_h), correlation(track[:, 2], real_w), 0))
-                for tau in taus:
-                    lattice = build_lattice(corpus, utterance, guide_tau=tau)
+                guides = [(tau, c, d) for tau in taus for c in contrasts
+                          for d in duration_scales]
+                for number, (tau, contrast, scale) in enumerate(guides):
+                    lattice = build_lattice(corpus, utterance, guide_tau=tau,
+                                            guide_contrast=contrast,
+                                            guide_duration_scale=scale)
                     g = lattice.guide_track
-                    scores.setdefault(f"guide itself, tau={tau:g}", []).append(
-                        (correlation(g.height, real_h), correlation(g.width, real_w), 0))
+                    name_of_guide = (f"tau={tau:g}, c={contrast:g}, "
+                                     f"sigma_d={'-' if scale is None else f'{scale:g}'}")
+                    if contrast == contrasts[0]:  # r does not depend on the contrast
+                        scores.setdefault(f"guide itself, {name_of_guide}", []).append(
+                            (correlation(g.height, real_h), correlation(g.width, real_w), 0))
                     for alpha in alphas:
                         for beta in betas:
-                            if beta == 0 and tau != taus[0]:
-                                continue  # the seed's cost does not depend on tau
+                            if beta == 0 and number:
+                                continue  # the seed's cost does not depend on the guide
                             s = lattice.select(alpha=alpha, beta=beta)
                             h, w = planned_track(corpus, lattice, s.clips, n, fps)
                             key = (f"alpha={alpha:g}, beta={beta:g}" +
-                                   ("" if beta == 0 else f", tau={tau:g}"))
+                                   ("" if beta == 0 else f", {name_of_guide}"))
                             scores.setdefault(key, []).append(
                                 (correlation(h, real_h), correlation(w, real_w), s.n_joins))
         print(f"fold {k}: {len(held)} sentences", file=sys.stderr)
@@ -158,8 +176,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--every", type=int, default=1,
                         help="use every N-th held-out sentence (faster, noisier)")
     parser.add_argument("--alphas", default="0.2")
-    parser.add_argument("--betas", default="0,0.5,1,2,4")
-    parser.add_argument("--taus", default="0.05,0.1,0.3")
+    parser.add_argument("--betas", default="0,1,2,3")
+    parser.add_argument("--taus", default="0.1")
+    parser.add_argument("--contrasts", default="1,1.5,2")
+    parser.add_argument("--duration-scales", default="none,0.5,0.25",
+                        help="sigma_d of the guide's duration weight; none: no weight")
+    parser.add_argument("--tuning-only", action="store_true",
+                        help="leave out the sentences benchmarks/ablation.py --every 4 reports")
     parser.add_argument("-o", "--output", default=str(ROOT / "results" / "tune_guide.json"))
     args = parser.parse_args(argv)
     if not GRID.is_dir():
@@ -167,11 +190,15 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     numbers = [[float(x) for x in getattr(args, name).split(",")]
                for name in ("alphas", "betas", "taus")]
-    table = run(args.folds, args.every, *numbers)
+    scales = [None if x.strip().lower() == "none" else float(x)
+              for x in args.duration_scales.split(",")]
+    contrasts = [float(x) for x in args.contrasts.split(",")]
+    table = run(args.folds, args.every, *numbers, contrasts=contrasts, duration_scales=scales,
+                tuning_only=args.tuning_only)
     best = choose(table)
-    print(f"{'setting':34s} {'r(height)':>15s} {'r(width)':>15s} {'joins':>6s}")
+    print(f"{'setting':52s} {'r(height)':>15s} {'r(width)':>15s} {'joins':>6s}")
     for key, v in table.items():
-        print(f"{key:34s} {v['r_height']:.3f} ± {v['r_height_se']:.3f}   "
+        print(f"{key:52s} {v['r_height']:.3f} ± {v['r_height_se']:.3f}   "
               f"{v['r_width']:.3f} ± {v['r_width_se']:.3f} {v['joins']:6.1f}")
     print(f"best (mean of both r, planned tracks, {args.folds}-fold): {best}")
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)

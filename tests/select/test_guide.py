@@ -104,3 +104,20 @@ def test_guide_predicts_held_out_sentences_better_than_the_default_dvm(corpus):
         dvm_r.append(_r(dvm_lips[:, 1], real[:, 1].astype(float)))
     assert np.mean(guide_r) > np.mean(dvm_r) + 0.02, (guide_r, dvm_r)
     assert np.mean(guide_r) > 0.7
+
+
+def test_contrast_scales_the_guide_about_its_mean_and_durations_weigh(corpus):
+    """DESIGN.md §4 "Trajectory guide": H_g = mean + c (H_avg - mean); a duration weight moves
+    the prediction (and leaving both out is the plain context-weighted mean)."""
+    utterance = utterance_of("pwad2n")
+    plain = build_lattice(corpus, utterance, guide_contrast=1.0).guide_track
+    stretched = build_lattice(corpus, utterance, guide_contrast=2.0).guide_track
+    for a, b in ((plain.height, stretched.height), (plain.width, stretched.width)):
+        known = np.isfinite(a)
+        mean = a[known].mean()
+        np.testing.assert_allclose(b[known], mean + 2.0 * (a[known] - mean), atol=1e-12)
+    unweighted = build_lattice(corpus, utterance, guide_contrast=1.0,
+                               guide_duration_scale=None).guide_track
+    assert np.nanmax(np.abs(unweighted.height - plain.height)) > 1e-3
+    with pytest.raises(ValueError, match="contrast"):
+        build_lattice(corpus, utterance, guide_contrast=0.0)

@@ -7,12 +7,19 @@ Model: a context regression over the corpus's own clips
     labels it backs off to) is weighted by how well its recorded context matches the target's,
     ``w_j = exp(-(VD(i, j) - min_j VD(i, j)) / tau)`` — VD is the seed's hardness-weighted
     visual distance over the ±2 context, so the same knowledge that ranks candidates decides
-    which of them the guide listens to. The guide's track of unit *i* is the weighted mean of
-    the candidates' tracks on a normalised time axis (:data:`GUIDE_BINS` points across the
-    unit); output frame *t* of unit *i* reads it at the frame's phase in the unit. Averaging
-    many clips of similar context gives a smooth prediction that no single clip's accidents
-    (a recording's mouth offset, a half-blink of the lips) pull away. The guide is never exact:
-    it decides between candidates that VD ranks alike, and the chosen clip still carries the
+    which of them the guide listens to — times ``exp(-|log(d_j / d_i)| / sigma_d)`` with
+    ``d_j`` the clip's and ``d_i`` the target's duration (:data:`DEFAULT_DURATION_SCALE`): a
+    unit spoken as long as the target is articulated like it (a short vowel is not opened as
+    far). The guide's track of unit *i* is the weighted mean of the candidates' tracks on a
+    normalised time axis (:data:`GUIDE_BINS` points across the unit); output frame *t* of
+    unit *i* reads it at the frame's phase in the unit. Averaging many clips of similar
+    context gives a smooth prediction that no single clip's accidents (a recording's mouth
+    offset, a half-blink of the lips) pull away — and that undershoots every peak, since the
+    clips' extremes do not line up: the track's deviation from its own mean over the
+    utterance is therefore scaled by :data:`DEFAULT_CONTRAST` (``H_g = mean + c (H_avg -
+    mean)``, the same for W), so TG prefers the clip that opens, closes and rounds as far as
+    a real one does over the clip that happens to be average. The guide is never exact: it
+    decides between candidates that VD ranks alike, and the chosen clip still carries the
     detail. (The harness compares it with the WB-DVM fitted to the corpus, the other guide
     DESIGN.md names: ``python -m benchmarks``.)
 
@@ -41,6 +48,13 @@ GUIDE_BINS = 8
 DEFAULT_TAU = 0.1
 """Temperature of the context weights, in VD units: of 0.05, 0.1 and 0.3, the best planned
 lip tracks in the 5-fold cross-validation that chose beta (``benchmarks/tune_guide.py``)."""
+DEFAULT_CONTRAST = 1.5
+"""Scale of the guide's deviation from its utterance mean (module docstring); 1 is the plain
+weighted mean. Chosen with :data:`DEFAULT_DURATION_SCALE` by 5-fold cross-validation on
+planned lip tracks (``benchmarks/tune_guide.py``, README "Trajectory guide, 5-fold")."""
+DEFAULT_DURATION_SCALE = 0.25
+"""sigma_d of the duration weight (module docstring), in natural-log units of the duration
+ratio; ``None`` leaves durations out (the guide before issue #12's second round)."""
 
 
 @dataclass(frozen=True)
@@ -84,15 +98,27 @@ class TrajectoryGuide:
     corpus : unitsel.corpus.Corpus
     tau : float
         Temperature of the context weights (> 0).
+    contrast : float
+        Scale of the track's deviation from its utterance mean (> 0; 1 is the plain mean).
+    duration_scale : float or None
+        sigma_d of the duration weight (> 0), or None for no duration weight.
     bins : int
         Points across a unit.
     """
 
-    def __init__(self, corpus, *, tau: float = DEFAULT_TAU, bins: int = GUIDE_BINS):
+    def __init__(self, corpus, *, tau: float = DEFAULT_TAU, contrast: float = DEFAULT_CONTRAST,
+                 duration_scale: float | None = DEFAULT_DURATION_SCALE, bins: int = GUIDE_BINS):
         if not tau > 0:
             raise ValueError(f"tau must be positive, got {tau!r}")
+        if not contrast > 0:
+            raise ValueError(f"contrast must be positive, got {contrast!r}")
+        if duration_scale is not None and not duration_scale > 0:
+            raise ValueError(f"duration_scale must be positive or None, got {duration_scale!r}")
         self.corpus = corpus
         self.tau = float(tau)
+        self.contrast = float(contrast)
+        self.duration_scale = None if duration_scale is None else float(duration_scale)
+        self.durations = np.asarray(corpus.units["duration"], dtype=np.float64)
         self.bins = int(bins)
         self.tracks = clip_tracks(corpus, self.bins)
         self.ranges = ShapeRanges.from_corpus(corpus)
@@ -114,9 +140,14 @@ class TrajectoryGuide:
             frames = np.flatnonzero(units == i)
             if not frames.size:
                 continue
+            ids = np.asarray(ids, dtype=np.int64)
             vd = np.asarray(vd, dtype=np.float64)
-            weight = np.exp(-(vd - vd.min()) / self.tau)
-            track = self.tracks[np.asarray(ids, dtype=np.int64)]  # (K, bins, 2)
+            log_weight = -(vd - vd.min()) / self.tau
+            if self.duration_scale is not None:
+                ratio = np.maximum(self.durations[ids], 1e-3) / max(span[i], 1e-3)
+                log_weight = log_weight - np.abs(np.log(ratio)) / self.duration_scale
+            weight = np.exp(log_weight - log_weight.max())
+            track = self.tracks[ids]  # (K, bins, 2)
             known = np.isfinite(track)
             total = np.einsum("k,kbc->bc", weight, np.where(known, track, 0.0))
             mass = np.einsum("k,kbc->bc", weight, known.astype(np.float64))
@@ -124,6 +155,9 @@ class TrajectoryGuide:
                 mean = total / mass  # NaN where no candidate saw the face
             height[frames] = _interp(phase[frames], self._phases, mean[:, 0])
             width[frames] = _interp(phase[frames], self._phases, mean[:, 1])
+        if self.contrast != 1.0:
+            height = _stretched(height, self.contrast)
+            width = _stretched(width, self.contrast)
         return GuideTrack(height, width, units, times)
 
     def distances(self, guide: GuideTrack, unit: int, start: float, end: float,
@@ -151,6 +185,15 @@ class TrajectoryGuide:
         return np.where(count > 0, total / np.maximum(count, 1), 0.0)
 
 
+def _stretched(track: np.ndarray, contrast: float) -> np.ndarray:
+    """``mean + contrast * (track - mean)`` over the known frames (NaN stays NaN)."""
+    known = np.isfinite(track)
+    if not known.any():
+        return track
+    mean = float(track[known].mean())
+    return mean + contrast * (track - mean)
+
+
 def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
     """``np.interp`` over the known points of ``fp`` (NaN when none is known)."""
     known = np.isfinite(fp)
@@ -159,4 +202,5 @@ def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
     return np.interp(x, xp[known], fp[known])
 
 
-__all__ = ["DEFAULT_TAU", "GUIDE_BINS", "GuideTrack", "TrajectoryGuide", "clip_tracks"]
+__all__ = ["DEFAULT_CONTRAST", "DEFAULT_DURATION_SCALE", "DEFAULT_TAU", "GUIDE_BINS", "GuideTrack",
+           "TrajectoryGuide", "clip_tracks"]

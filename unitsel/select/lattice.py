@@ -64,7 +64,13 @@ from unitsel.select.costs import (
     shape_distance,
     visual_distance,
 )
-from unitsel.select.guide import DEFAULT_TAU, GuideTrack, TrajectoryGuide
+from unitsel.select.guide import (
+    DEFAULT_CONTRAST,
+    DEFAULT_DURATION_SCALE,
+    DEFAULT_TAU,
+    GuideTrack,
+    TrajectoryGuide,
+)
 from unitsel.select.hardness import Hardness, corpus_hardness
 from unitsel.select.selection import Run, SelectedUnit, Selection
 from unitsel.select.viterbi import Lattice, LatticeColumn, SearchResult, search
@@ -354,6 +360,8 @@ def build_lattice(
     trees: str | ConfusionTrees = "corpus",
     exclude_labels: Iterable[str] = (),
     guide_tau: float = DEFAULT_TAU,
+    guide_contrast: float = DEFAULT_CONTRAST,
+    guide_duration_scale: float | None = DEFAULT_DURATION_SCALE,
 ) -> SelectionLattice:
     """One column of candidates per target unit of ``utterance`` (module docstring).
 
@@ -368,8 +376,9 @@ def build_lattice(
         D of VD and of the backoff: the corpus's trees or the static-viseme default trees.
     exclude_labels : iterable of str
         Treat these labels as if the corpus had no clip of them (ablations; they back off).
-    guide_tau : float
-        Temperature of the trajectory guide's context weights (:mod:`unitsel.select.guide`).
+    guide_tau, guide_contrast, guide_duration_scale
+        The trajectory guide's context temperature, contrast and duration scale
+        (:class:`unitsel.select.guide.TrajectoryGuide`).
 
     Raises
     ------
@@ -425,7 +434,8 @@ def build_lattice(
     contexts = tables.utterance_contexts(utterance)
     visual = [visual_distance(contexts[n], pool.contexts, tables.distance_matrix,
                               tables.hardness) for n, pool in enumerate(column_pools)]
-    guide = TrajectoryGuide(corpus, tau=guide_tau)
+    guide = TrajectoryGuide(corpus, tau=guide_tau, contrast=guide_contrast,
+                            duration_scale=guide_duration_scale)
     guide_track = guide.predict(
         [u.start for u in utterance.units], [u.end for u in utterance.units],
         [pool.ids for pool in column_pools], visual, output_frame_count(utterance.end, fps), fps)
