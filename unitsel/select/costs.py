@@ -38,7 +38,9 @@ DEFAULT_GAMMA = 0.0
 # (r(height) 0.811 -> 0.857, r(width) 0.506 -> 0.637), and on the rendered output, re-measured
 # by an independent dlib meter on 29 of those sentences, beta = 2 is within one paired standard
 # error of beta = 4 (the best) with fewer joins (9.0 vs 11.5 a sentence): the rule alpha was
-# chosen by.
+# chosen by. The second round (the guide's contrast and duration weight, `tune_guide.py
+# --tuning-only`, 212 sentences) kept it: beta = 3 gains 0.004 in r(height) and 0.008 in r(width)
+# for two more joins a sentence.
 DEFAULT_BETA = 2.0
 # VD lies in [0, 2]; w_b = 0.5 makes the farthest backoff (D = 1) cost a quarter of the worst
 # context mismatch: a backed-off clip is used when it is clearly better, not at any price.
