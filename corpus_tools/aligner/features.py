@@ -332,6 +332,14 @@ def pause_frames(energies: np.ndarray, sample_rate: int = SAMPLE_RATE) -> np.nda
     return out
 
 
+def band_levels(energies: np.ndarray, sample_rate: int = SAMPLE_RATE
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Frame levels (dB) of :func:`mel_energies` over all mel bands and over those above
+    :data:`HIGH_BAND_HZ` (fricatives): :func:`voiced_span`'s and :func:`pause_frames`'
+    levels."""
+    return _band_levels_db(energies, sample_rate)
+
+
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(start, stop) of each run of True in ``mask``."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
@@ -387,9 +395,10 @@ __all__ = [
     "Audio",
     "alignment_features",
     "analysis_samples",
+    "band_levels",
     "cepstra",
     "hmm_features",
-    "load_audio",
+        "load_audio",
     "match_noise",
     "mel_energies",
     "mel_filterbank",

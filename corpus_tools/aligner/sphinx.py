@@ -6,9 +6,11 @@ between every two words. Our units are CMU's phones, so each word is given to it
 pronunciation of our front end (a dictionary of the transcript's words only) and its phone
 times are our units' times (:func:`sphinx_align`). Its pauses between words become ``sil``
 units when they last at least :data:`SPHINX_MIN_PAUSE`; shorter ones go to the next word
-(a stop's closure). Where the transcript marks a pause, one of the audio
-(:func:`~corpus_tools.aligner.features.pause_frames`) that a word swallowed goes to the nearest
-word boundary (:func:`~corpus_tools.aligner.dtw.place_pauses`): the marked pause is preferred.
+(a stop's closure). Every boundary between a pause and a word is then moved onto the edge of
+the speech in the audio (:func:`refine_pause_edges`: its silence model takes weak onsets and
+fading word ends for silence). The transcript's punctuation is not used: its silence is
+optional everywhere (placing the audio's pauses at the marked ones, as the DTW does, lost
+0.5 % of the boundaries of GRID recordings once the edges were refined).
 
 Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 85 % of the word
 boundaries within 40 ms each clip alone, against 65 % for the DTW against espeak-ng.
@@ -21,13 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from corpus_tools.aligner.dtw import PAUSE_REACH, pause_runs, place_pauses
 from corpus_tools.aligner.features import (
+    HOP_SECONDS,
     SAMPLE_RATE,
     Audio,
     analysis_samples,
+    band_levels,
     mel_energies,
-    pause_frames,
 )
 from corpus_tools.aligner.transcript import retime, tidy_bounds
 from unitsel.text.inventory import SIL
@@ -37,6 +39,16 @@ from unitsel.text.utterance import TimedUnit, Utterance
 SPHINX_HOP_SECONDS = 0.01
 #: A pause between words shorter than this (s) is given to the next word.
 SPHINX_MIN_PAUSE = 0.05
+#: A word after a pause starts earlier over the frames before it that are at least this far
+#: above the noise floor (dB; :func:`refine_pause_edges`), up to :data:`ONSET_REACH` (s).
+ONSET_DB, ONSET_REACH = 3.0, 0.2
+#: A word before a pause ends later over the frames after it at least this far above the
+#: noise floor (dB), up to :data:`CODA_REACH` (s).
+CODA_DB, CODA_REACH = 5.0, 0.04
+#: ... through quieter gaps of at most this many frames.
+EDGE_GAP_FRAMES = 1
+#: The noise floor of a boundary: the 10th percentile of the frames this far (s) either side.
+EDGE_FLOOR_SECONDS = 1.5
 
 
 def sphinx_available() -> bool:
@@ -46,6 +58,73 @@ def sphinx_available() -> bool:
     except ImportError:
         return False
     return True
+
+
+def _walk(levels: np.ndarray, t: float, threshold: float, reach: float, step: int) -> float:
+    """``t`` moved by whole frames in the direction ``step`` (-1 earlier, +1 later) over
+    the frames above ``threshold`` next to it (through gaps of :data:`EDGE_GAP_FRAMES`), at
+    most ``reach`` seconds; ``t`` when the frame next to it is quiet."""
+    hop = HOP_SECONDS
+    k = round(t / hop) - (step < 0)  # the first frame on that side of the boundary
+    last = None
+    for n in range(round(reach / hop)):
+        j = k + step * n
+        if not 0 <= j < len(levels):
+            break
+        if levels[j] > threshold:
+            last = j
+        elif (n + 1 if last is None else abs(j - last)) > EDGE_GAP_FRAMES:
+            break
+    if last is None:
+        return t
+    moved = last * hop + step * hop / 2  # the edge of that frame
+    return moved if (moved - t) * step > 0 else t
+
+
+def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
+                       levels: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """``bounds`` with every boundary between a pause and a word moved onto the audio's edge
+    of the speech: PocketSphinx's silence model takes a weak onset (an /l/, an /s/, breathy
+    voicing) and the fading end of a word (a nasal, a diphthong) for silence. A word after a
+    ``sil`` unit starts earlier over the frames before it more than :data:`ONSET_DB` above the
+    noise floor, a word before one ends later over those more than :data:`CODA_DB` after it;
+    a frame's level is the louder of its full and high band's above their floor within
+    :data:`EDGE_FLOOR_SECONDS` (the noise of a long recording changes).
+
+    Measured on the 257 GRID clips outside the benchmark's held-out ones, each aligned alone:
+    first-word starts within 40 ms 43 % -> 51 %, last-word ends 73 % -> 86 %.
+
+    Parameters
+    ----------
+    units : list of TimedUnit
+        The alignment's units in order.
+    bounds : ndarray, shape (len(units) + 1,)
+        Their boundaries (s).
+    levels : (ndarray, ndarray)
+        :func:`~corpus_tools.aligner.features.band_levels` of the audio (frames every
+        :data:`~corpus_tools.aligner.features.HOP_SECONDS`).
+    """
+    full, high = levels
+    reach = round(EDGE_FLOOR_SECONDS / HOP_SECONDS)
+    out = np.asarray(bounds, float).copy()
+    for k in range(1, len(units)):
+        before, after = units[k - 1], units[k]
+        onset = before.label == SIL and after.label != SIL
+        if not onset and not (before.label != SIL and after.label == SIL):
+            continue
+        at = round(out[k] / HOP_SECONDS)
+        lo, hi = max(0, at - reach), min(len(full), at + reach)
+        if hi - lo < 2:
+            continue
+        above = np.maximum(full[lo:hi] - np.percentile(full[lo:hi], 10),
+                           high[lo:hi] - np.percentile(high[lo:hi], 10))
+        if onset:
+            moved = _walk(above, out[k] - lo * HOP_SECONDS, ONSET_DB, ONSET_REACH, -1)
+            out[k] = max(moved + lo * HOP_SECONDS, out[k - 1])
+        else:
+            moved = _walk(above, out[k] - lo * HOP_SECONDS, CODA_DB, CODA_REACH, +1)
+            out[k] = min(moved + lo * HOP_SECONDS, out[k + 1])
+    return out
 
 
 def _word_phones(template: Utterance) -> list[list[TimedUnit]]:
@@ -126,7 +205,6 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
     units: list[TimedUnit] = [sil]
     starts: list[float] = [0.0]
     spoken = 0
-    word_start: list[int] = []  # index in units of each word's first unit
     for name, start, duration, word_phones, _ in entries:
         seconds = start * SPHINX_HOP_SECONDS
         if name not in dictionary:  # <s>, </s>, <sil>, noise: a pause
@@ -137,7 +215,6 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
         k = names.index(name) if spoken >= len(names) or names[spoken] != name else spoken
         if k != spoken or [p for p, *_ in word_phones] != [u.label for u in phones[k]]:
             return None, -np.inf
-        word_start.append(len(units))
         for unit, (_, phone_start, _) in zip(phones[k], word_phones, strict=True):
             units.append(unit)
             starts.append(phone_start * SPHINX_HOP_SECONDS)
@@ -151,20 +228,12 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
     units.append(sil)
     starts.append(end)
     result = Utterance(template.language, tuple(units), template.words, template.source)
-    # pauses of the audio that it let a word swallow where the transcript marks one (its
-    # silence model misses some quiet); elsewhere this lowered GRID's figures
-    bounds = np.append(starts, total)
-    marked = [starts[word_start[before.word + 1]]  # where the next word starts
-              for before, unit in zip(template.units[:-2], template.units[1:-1], strict=True)
-              if unit.label == SIL and before.word is not None]
-    if marked:
-        runs = [(a, b) for a, b in pause_runs(pause_frames(mel_energies(samples, SAMPLE_RATE)),
-                                              (starts[1], end))
-                if min(abs(t - min(max(t, a), b)) for t in marked) <= PAUSE_REACH]
-        result, bounds = place_pauses(result, bounds, runs)
+    bounds = refine_pause_edges(units, np.append(starts, total),
+                                band_levels(mel_energies(samples, SAMPLE_RATE), SAMPLE_RATE))
     score = float(sum(entry[-1] for entry in entries))
     return retime(result, tidy_bounds(bounds, total), audio.path), score
 
 
-__all__ = ["SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "sphinx_align", "sphinx_available",
-           "sphinx_score"]
+__all__ = ["CODA_DB", "CODA_REACH", "EDGE_FLOOR_SECONDS", "EDGE_GAP_FRAMES", "ONSET_DB",
+           "ONSET_REACH", "SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "refine_pause_edges",
+           "sphinx_align", "sphinx_available", "sphinx_score"]
