@@ -40,8 +40,10 @@ SPHINX_HOP_SECONDS = 0.01
 #: A pause between words shorter than this (s) is given to the next word.
 SPHINX_MIN_PAUSE = 0.05
 #: A word after a pause starts earlier over the frames before it that are at least this far
-#: above the noise floor (dB; :func:`refine_pause_edges`), up to :data:`ONSET_REACH` (s).
+#: above the noise floor (dB; :func:`refine_pause_edges`), up to :data:`ONSET_REACH` (s)...
 ONSET_DB, ONSET_REACH = 3.0, 0.2
+#: ... unless it starts with one of these: a stop's onset is its silent closure.
+STOP_ONSETS = frozenset({"B", "P", "D", "T", "G", "K", "CH", "JH"})
 #: A word before a pause ends later over the frames after it at least this far above the
 #: noise floor (dB), up to :data:`CODA_REACH` (s).
 CODA_DB, CODA_REACH = 5.0, 0.04
@@ -87,7 +89,8 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
     of the speech: PocketSphinx's silence model takes a weak onset (an /l/, an /s/, breathy
     voicing) and the fading end of a word (a nasal, a diphthong) for silence. A word after a
     ``sil`` unit starts earlier over the frames before it more than :data:`ONSET_DB` above the
-    noise floor, a word before one ends later over those more than :data:`CODA_DB` after it;
+    noise floor (not one of :data:`STOP_ONSETS`), a word before one ends later over those more
+    than :data:`CODA_DB` after it, as long as the pause keeps a quiet frame;
     a frame's level is the louder of its full and high band's above their floor within
     :data:`EDGE_FLOOR_SECONDS` (the noise of a long recording changes).
 
@@ -118,12 +121,14 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
             continue
         above = np.maximum(full[lo:hi] - np.percentile(full[lo:hi], 10),
                            high[lo:hi] - np.percentile(high[lo:hi], 10))
-        if onset:
+        if onset and after.label not in STOP_ONSETS:
             moved = _walk(above, out[k] - lo * HOP_SECONDS, ONSET_DB, ONSET_REACH, -1)
-            out[k] = max(moved + lo * HOP_SECONDS, out[k - 1])
-        else:
+            if moved + lo * HOP_SECONDS > out[k - 1]:  # a pause with no quiet: left alone
+                out[k] = moved + lo * HOP_SECONDS
+        elif not onset:
             moved = _walk(above, out[k] - lo * HOP_SECONDS, CODA_DB, CODA_REACH, +1)
-            out[k] = min(moved + lo * HOP_SECONDS, out[k + 1])
+            if moved + lo * HOP_SECONDS < out[k + 1]:
+                out[k] = moved + lo * HOP_SECONDS
     return out
 
 
@@ -235,5 +240,5 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
 
 
 __all__ = ["CODA_DB", "CODA_REACH", "EDGE_FLOOR_SECONDS", "EDGE_GAP_FRAMES", "ONSET_DB",
-           "ONSET_REACH", "SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "refine_pause_edges",
-           "sphinx_align", "sphinx_available", "sphinx_score"]
+           "ONSET_REACH", "SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "STOP_ONSETS",
+           "refine_pause_edges", "sphinx_align", "sphinx_available", "sphinx_score"]

@@ -207,6 +207,46 @@ def test_sphinx_align_returns_none_for_phones_it_cannot_align():
     assert aligner.sphinx_align(audio, empty) is None
 
 
+def test_pause_edges_move_onto_the_speech():
+    """A word after a pause starts at the first of the weak frames before PocketSphinx's start
+    (not at a click further back), a word before a pause ends after its fading frames; a
+    boundary next to a quiet frame, or between two words, stays."""
+    from unitsel.text.utterance import Utterance
+
+    def unit(label: str, word: int | None = None):
+        return Utterance.make_unit("en", label, 0.0, 0.0, word=word)
+
+    units = [unit("sil"), unit("B", 0), unit("IH", 0), unit("N", 0), unit("sil"), unit("AH", 1),
+             unit("sil")]
+    bounds = np.array([0.0, 1.0, 1.2, 1.5, 2.0, 2.5, 2.8, 3.5])
+    full = np.zeros(350)  # dB; the noise floor is 0 dB
+    full[50:53] = 20.0  # a click, three quiet frames before the onset's weak frames
+    full[56:100] = 5.0  # a weak onset (more than 3 dB) before PocketSphinx's start at 1.0 s
+    full[100:200] = 30.0
+    full[200:203] = 6.0  # the word's fading end (more than 5 dB), up to 40 ms
+    full[203:210] = 4.0  # too weak to extend it
+    full[250:280] = 30.0  # the second word: its boundaries lie next to quiet frames
+    high = np.zeros(350)
+    refined = aligner.refine_pause_edges(units, bounds, (full, high))
+    # the onset walks back its 0.2 s (frames 80-99) and no further
+    assert refined[1] == pytest.approx(0.795)
+    assert refined[4] == pytest.approx(2.025)  # after frame 202
+    np.testing.assert_allclose(refined[[0, 2, 3, 5, 6, 7]], bounds[[0, 2, 3, 5, 6, 7]])
+    full[60:100] = 0.0  # quiet before the start: it stays
+    full[95:100] = 5.0
+    assert aligner.refine_pause_edges(units, bounds, (full, high))[1] == pytest.approx(0.945)
+    # the high band counts too (an /s/), and a pause is never crossed
+    full[:] = 0.0
+    high[150:250] = 30.0
+    refined = aligner.refine_pause_edges(units, bounds, (full, high))
+    assert refined[1] == 1.0 and refined[4] == pytest.approx(2.035)  # at most 40 ms
+    assert refined[5] == pytest.approx(2.295)  # 0.2 s back, still after the end before
+    short = bounds.copy()
+    short[5] = 2.03  # a 30 ms pause with speech through it: both edges stop at each other
+    refined = aligner.refine_pause_edges(units, short, (full, high))
+    assert refined[4] == pytest.approx(2.03) and refined[5] == pytest.approx(2.03)
+
+
 def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
     """Ten held-out GRID clips (every 10th in sorted order, README "Results") joined into one
     30 s recording, the transcript without punctuation: the pauses between the sentences are
