@@ -210,13 +210,14 @@ def test_sphinx_align_returns_none_for_phones_it_cannot_align():
 def test_pause_edges_move_onto_the_speech():
     """A word after a pause starts at the first of the weak frames before PocketSphinx's start
     (not at a click further back), a word before a pause ends after its fading frames; a
-    boundary next to a quiet frame, or between two words, stays."""
+    boundary next to a quiet frame, between two words, before a stop or in a pause with no
+    quiet frame stays."""
     from unitsel.text.utterance import Utterance
 
     def unit(label: str, word: int | None = None):
         return Utterance.make_unit("en", label, 0.0, 0.0, word=word)
 
-    units = [unit("sil"), unit("B", 0), unit("IH", 0), unit("N", 0), unit("sil"), unit("AH", 1),
+    units = [unit("sil"), unit("L", 0), unit("EY", 0), unit("N", 0), unit("sil"), unit("AH", 1),
              unit("sil")]
     bounds = np.array([0.0, 1.0, 1.2, 1.5, 2.0, 2.5, 2.8, 3.5])
     full = np.zeros(350)  # dB; the noise floor is 0 dB
@@ -242,9 +243,13 @@ def test_pause_edges_move_onto_the_speech():
     assert refined[1] == 1.0 and refined[4] == pytest.approx(2.035)  # at most 40 ms
     assert refined[5] == pytest.approx(2.295)  # 0.2 s back, still after the end before
     short = bounds.copy()
-    short[5] = 2.03  # a 30 ms pause with speech through it: both edges stop at each other
-    refined = aligner.refine_pause_edges(units, short, (full, high))
-    assert refined[4] == pytest.approx(2.03) and refined[5] == pytest.approx(2.03)
+    short[5] = 2.03  # a 30 ms pause with speech through it: not a pause of the audio
+    np.testing.assert_allclose(aligner.refine_pause_edges(units, short, (full, high)), short)
+    full[100:200] = 30.0  # a stop after the pause: its closure is silent, the start stays
+    full[80:100] = 5.0
+    stop = [*units[:1], unit("B", 0), *units[2:]]
+    assert aligner.refine_pause_edges(units, bounds, (full, high))[1] == pytest.approx(0.795)
+    assert aligner.refine_pause_edges(stop, bounds, (full, high))[1] == 1.0
 
 
 def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
