@@ -13,8 +13,12 @@ The held-out clips of the documented split (every 10th file in sorted order, REA
 Each next to the naive even split (units spread evenly between the start and end of the
 speech) and, from the same run, PocketSphinx alone as a user would run it (its own dictionary,
 GRID's letter names added, word segments); ours both as it runs by default (PocketSphinx's
-phone alignment with our pronunciations, in chunks for a long recording) and with the DTW
-against espeak-ng as its first pass (``first_pass="dtw"``, the aligner without PocketSphinx).
+phone alignment with our pronunciations, the boundaries between pauses and words refined on
+the audio, in chunks for a long recording) and with the DTW against espeak-ng as its first
+pass (``first_pass="dtw"``, the aligner without PocketSphinx).
+
+Tuning uses the other clips only (the refinement's thresholds were chosen on the 257 clips
+outside the held-out ones, and on recordings joined from them).
 
 **Mandarin** initial/final boundaries on the two charsiu utterances, each aligned alone, next to
 the naive split (no PocketSphinx model for Mandarin).

@@ -8,12 +8,15 @@ times are our units' times (:func:`sphinx_align`). Its pauses between words beco
 units when they last at least :data:`SPHINX_MIN_PAUSE`; shorter ones go to the next word
 (a stop's closure). Every boundary between a pause and a word is then moved onto the edge of
 the speech in the audio (:func:`refine_pause_edges`: its silence model takes weak onsets and
-fading word ends for silence). The transcript's punctuation is not used: its silence is
-optional everywhere (placing the audio's pauses at the marked ones, as the DTW does, lost
-0.5 % of the boundaries of GRID recordings once the edges were refined).
+fading word ends for silence). Where the transcript marks a pause, one of the audio
+(:func:`~corpus_tools.aligner.features.pause_frames`) that a word swallowed goes to the nearest
+word boundary (:func:`~corpus_tools.aligner.dtw.place_pauses`) first: the marked pause is
+preferred.
 
-Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 85 % of the word
-boundaries within 40 ms each clip alone, against 65 % for the DTW against espeak-ng.
+Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 85.6 % of the word
+boundaries within 40 ms each clip alone (84.8 % without the refinement of the pauses' edges;
+PocketSphinx alone, with its own dictionary, 85.1 %), against 66 % for the DTW against
+espeak-ng.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from corpus_tools.aligner.dtw import PAUSE_REACH, pause_runs, place_pauses
 from corpus_tools.aligner.features import (
     HOP_SECONDS,
     SAMPLE_RATE,
@@ -30,6 +34,7 @@ from corpus_tools.aligner.features import (
     analysis_samples,
     band_levels,
     mel_energies,
+    pause_frames,
 )
 from corpus_tools.aligner.transcript import retime, tidy_bounds
 from unitsel.text.inventory import SIL
@@ -210,6 +215,7 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
     units: list[TimedUnit] = [sil]
     starts: list[float] = [0.0]
     spoken = 0
+    word_start: list[int] = []  # index in units of each word's first unit
     for name, start, duration, word_phones, _ in entries:
         seconds = start * SPHINX_HOP_SECONDS
         if name not in dictionary:  # <s>, </s>, <sil>, noise: a pause
@@ -220,6 +226,7 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
         k = names.index(name) if spoken >= len(names) or names[spoken] != name else spoken
         if k != spoken or [p for p, *_ in word_phones] != [u.label for u in phones[k]]:
             return None, -np.inf
+        word_start.append(len(units))
         for unit, (_, phone_start, _) in zip(phones[k], word_phones, strict=True):
             units.append(unit)
             starts.append(phone_start * SPHINX_HOP_SECONDS)
@@ -233,8 +240,18 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
     units.append(sil)
     starts.append(end)
     result = Utterance(template.language, tuple(units), template.words, template.source)
-    bounds = refine_pause_edges(units, np.append(starts, total),
-                                band_levels(mel_energies(samples, SAMPLE_RATE), SAMPLE_RATE))
+    # pauses of the audio that it let a word swallow where the transcript marks one (its
+    # silence model misses some quiet); elsewhere this lowered GRID's figures
+    energies = mel_energies(samples, SAMPLE_RATE)
+    bounds = np.append(starts, total)
+    marked = [starts[word_start[before.word + 1]]  # where the next word starts
+              for before, unit in zip(template.units[:-2], template.units[1:-1], strict=True)
+              if unit.label == SIL and before.word is not None]
+    if marked:
+        runs = [(a, b) for a, b in pause_runs(pause_frames(energies), (starts[1], end))
+                if min(abs(t - min(max(t, a), b)) for t in marked) <= PAUSE_REACH]
+        result, bounds = place_pauses(result, bounds, runs)
+    bounds = refine_pause_edges(list(result.units), bounds, band_levels(energies, SAMPLE_RATE))
     score = float(sum(entry[-1] for entry in entries))
     return retime(result, tidy_bounds(bounds, total), audio.path), score
 
