@@ -247,9 +247,12 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
     marked = [starts[word_start[before.word + 1]]  # where the next word starts
               for before, unit in zip(template.units[:-2], template.units[1:-1], strict=True)
               if unit.label == SIL and before.word is not None]
-    if marked:
+    if marked:  # (not those it found: their edges are its, refined below)
+        found = [(bounds[k], bounds[k + 1]) for k in range(1, len(units) - 1)
+                 if units[k].label == SIL]
         runs = [(a, b) for a, b in pause_runs(pause_frames(energies), (starts[1], end))
-                if min(abs(t - min(max(t, a), b)) for t in marked) <= PAUSE_REACH]
+                if min(abs(t - min(max(t, a), b)) for t in marked) <= PAUSE_REACH
+                and not any(a < y and x < b for x, y in found)]
         result, bounds = place_pauses(result, bounds, runs)
     bounds = refine_pause_edges(list(result.units), bounds, band_levels(energies, SAMPLE_RATE))
     score = float(sum(entry[-1] for entry in entries))
