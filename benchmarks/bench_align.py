@@ -283,7 +283,18 @@ def long_recording(data: Path, minutes: float) -> dict:
     aligned = time.process_time() - start
     return {"seconds": recording.duration, "align": aligned, "floor": floor,
             "share": share(word_errors(reference, words_of(result[0]))),
-            "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+            "rss_mb": peak_rss_mb(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)}
+
+
+def peak_rss_mb(maxrss_mb: float) -> float:
+    """This process's peak RSS (MB): Linux's VmHWM, which starts afresh at exec (ru_maxrss
+    carries the forking parent's peak into the child), else ``maxrss_mb``."""
+    try:
+        status = Path("/proc/self/status").read_text()
+    except OSError:
+        return maxrss_mb
+    line = next((x for x in status.splitlines() if x.startswith("VmHWM:")), None)
+    return int(line.split()[1]) / 1024 if line else maxrss_mb
 
 
 def bench_long(data: Path, minutes: tuple[float, ...]) -> None:
