@@ -5,7 +5,9 @@ en-us model, shipped in the ``pocketsphinx`` wheel (:func:`sphinx_align`; our un
 phones, each word given with our front end's pronunciation). It inserts an optional silence
 between every two words, and on held-out GRID clips it beats the two stages below (85 % of
 the word boundaries within 40 ms against 65 % on one clip, 80 % on 29 clips together), so its
-alignment is kept as it is; where it finds none, and for Mandarin, the two stages run. Every
+alignment is kept as it is, but for the boundaries between pauses and words, moved onto the
+edge of the speech in the audio (:func:`refine_pause_edges`); where it finds none, and for
+Mandarin, the two stages run. Every
 recording is first checked to fit its transcript (:func:`check_fits`).
 
 Two stages. First the transcript is spoken by espeak-ng (:func:`unitsel.speech.espeak.speak`),
@@ -130,6 +132,7 @@ from corpus_tools.aligner.features import (
     Audio,
     alignment_features,
     analysis_samples,
+    band_levels,
     cepstra,
     hmm_features,
     load_audio,
@@ -155,8 +158,15 @@ from corpus_tools.aligner.hmm import (
     with_optional_pauses,
 )
 from corpus_tools.aligner.sphinx import (
+    CODA_DB,
+    CODA_REACH,
+    EDGE_FLOOR_SECONDS,
+    EDGE_GAP_FRAMES,
+    ONSET_DB,
+    ONSET_REACH,
     SPHINX_HOP_SECONDS,
     SPHINX_MIN_PAUSE,
+    refine_pause_edges,
     sphinx_align,
     sphinx_available,
 )
@@ -175,7 +185,11 @@ __all__ = [
     "BAND_FRACTION",
     "BAND_MIN_FRAMES",
     "COARSE_FACTOR",
+    "CODA_DB",
+    "CODA_REACH",
     "DIAGONAL_WEIGHT",
+    "EDGE_FLOOR_SECONDS",
+    "EDGE_GAP_FRAMES",
     "EDGE_MARGIN",
     "FEMALE_PITCH_HZ",
     "FEMALE_VARIANT",
@@ -193,6 +207,8 @@ __all__ = [
     "N_CEPSTRA",
     "N_FFT",
     "N_MELS",
+    "ONSET_DB",
+    "ONSET_REACH",
     "OPTIONAL_PAUSE",
     "PAUSE_REACH",
     "PAUSE_WEIGHT",
@@ -215,6 +231,7 @@ __all__ = [
     "align_many",
     "alignment_features",
     "analysis_samples",
+    "band_levels",
     "cepstra",
     "check_fits",
     "dtw_align",
@@ -230,6 +247,7 @@ __all__ = [
     "pause_runs",
     "place_pauses",
     "read_transcript",
+    "refine_pause_edges",
     "retime",
     "speaker_pitch",
     "sphinx_align",
