@@ -1,6 +1,6 @@
 """Choose the trajectory guide's weight beta (and its temperature tau, contrast and duration
-scale) by k-fold cross-validation over every shared GRID sentence (DESIGN.md §4 "Trajectory guide", §8
-"Tuning").
+scale) by k-fold cross-validation over every shared GRID sentence (DESIGN.md §4 "Trajectory
+guide", §8 "Tuning").
 
 The 286 sentences of ``../shared/data/grid_s1`` are split into ``K`` folds by sorted name
 (sentence ``i`` is in fold ``i mod K``). For each fold a corpus is built from the other folds
