@@ -47,7 +47,8 @@ def loaded_by(argv: list[str], env: dict | None = None) -> list[str]:
 
 def test_units_loads_no_heavy_library():
     assert loaded_by(["units", "bin blue at f two now", "--lang", "en"]) == []
-    assert loaded_by(["units", "你好，银行行长。"]) == ["pypinyin"]  # jieba's words: the table
+    assert loaded_by(["units", "你好，银行行长。"]) == []  # jieba's words, pypinyin's readings:
+    # the tables
 
 
 def test_blend_choices_are_the_compositors():

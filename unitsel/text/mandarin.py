@@ -72,13 +72,10 @@ import unicodedata
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
-from pypinyin import Style, lazy_pinyin, pinyin
-from pypinyin.constants import PINYIN_DICT
-from pypinyin.contrib.tone_convert import to_tone3
-
 from unitsel.errors import TextError
 from unitsel.text import segmenter
 from unitsel.text.durations import PAUSES, PlannedUnit
+from unitsel.text.hanzi_readings import reading_table
 from unitsel.text.inventory import SIL
 from unitsel.text.numbers_zh import read_number_at, starts_number
 from unitsel.text.pinyin import Syllable, parse_syllable
@@ -135,7 +132,7 @@ class _Pause:
 
 
 def _is_hanzi(ch: str) -> bool:
-    return ord(ch) in PINYIN_DICT
+    return reading_table().has(ch)  # pypinyin's PINYIN_DICT, from the prebuilt table
 
 
 def _fold_width(ch: str) -> str:
@@ -216,7 +213,7 @@ def _char_syllable(char: str, reading: str, position: int) -> Syllable:
         return parse_syllable(reading, text=char)
     except TextError:
         pass
-    for other in pinyin(char, style=Style.TONE3, heteronym=True, neutral_tone_with_five=True)[0]:
+    for other in reading_table().heteronyms(char):
         try:
             return parse_syllable(other, text=char)
         except TextError:
@@ -231,10 +228,10 @@ def _char_syllable(char: str, reading: str, position: int) -> Syllable:
 def _hanzi_syllables(hanzi: str, position: int) -> list[Syllable]:
     """Syllables of a word (or a number's reading) by pypinyin, one per character; ``position``:
     where the word starts in the text (for error messages)."""
-    readings = lazy_pinyin(hanzi, style=Style.TONE3, neutral_tone_with_five=True)
+    table = reading_table()  # pypinyin's lazy_pinyin(hanzi, TONE3, neutral tone 5)
+    readings = table.lazy(hanzi)
     if len(readings) != len(hanzi):  # not expected for Hanzi pypinyin knows; read char by char
-        readings = [lazy_pinyin(ch, style=Style.TONE3, neutral_tone_with_five=True)[0]
-                    for ch in hanzi]
+        readings = [table.lazy(ch)[0] for ch in hanzi]
     return [_char_syllable(ch, r, position + n)
             for n, (ch, r) in enumerate(zip(hanzi, readings, strict=True))]
 
@@ -294,7 +291,12 @@ def _pinyin_word(text: str, start: int) -> tuple[_Word, int]:
         if marked and digits:
             raise TextError("a syllable with both a tone mark and a tone digit",
                             span=written, position=i)
-        spelled = to_tone3(letters, neutral_tone_with_five=True) if marked else letters + digits
+        if marked:
+            from pypinyin.contrib.tone_convert import to_tone3  # lazy: it loads all of pypinyin
+
+            spelled = to_tone3(letters, neutral_tone_with_five=True)
+        else:
+            spelled = letters + digits
         try:
             syllables.append(parse_syllable(spelled, text=written))
         except TextError:
