@@ -7,7 +7,11 @@ Run from the repository root::
     python benchmarks/bench_cli.py --repeat 3 --no-say
 
 Figures (the median of ``--repeat`` fresh processes, wall clock; CPU time beside it, since the
-project's machines are shared):
+project's machines are shared). The commands run as on a user's machine, where Python keeps the
+compiled bytecode of the modules it imports: ``PYTHONDONTWRITEBYTECODE``, which this project's
+sandbox sets, is removed from their environment (with it, every process recompiles the
+project's ~80 modules that it imports: ~0.15 s of CPU), and the first, untimed, run writes the
+caches:
 
 - ``unitsel units "bin blue at f two now" --lang en``, next to the interpreter starting and
   importing unitsel (target ≤ 0.6 s);
@@ -23,6 +27,7 @@ project's machines are shared):
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import subprocess
@@ -50,13 +55,19 @@ encode_video((frame for _, frame in iter_frames(source)), out, probe(source).fps
 """
 
 
+def user_environment() -> dict[str, str]:
+    """This environment as a user's Python has it: bytecode caches written (module docstring)."""
+    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def whole_process(argv: Sequence[str], repeat: int) -> dict[str, float]:
     """Median wall and CPU seconds (user + system) of ``argv`` run ``repeat`` times."""
     walls, cpus = [], []
     for _ in range(repeat):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         clock = time.perf_counter()
-        done = subprocess.run(list(argv), capture_output=True, text=True)
+        done = subprocess.run(list(argv), capture_output=True, text=True,
+                              env=user_environment())
         walls.append(time.perf_counter() - clock)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         if done.returncode != 0:
@@ -84,6 +95,7 @@ def cli_speed(corpus: Path, data: Path, repeat: int, folder: Path, say: bool = T
 
     raw: dict = {"repeat": repeat}
     log("cli: unitsel units")
+    whole_process(unitsel_command("units", UNITS_TEXT, "--lang", "en"), 1)  # bytecode caches
     raw["start"] = whole_process([sys.executable, "-c", "import unitsel"], repeat)
     raw["units"] = whole_process(unitsel_command("units", UNITS_TEXT, "--lang", "en"), repeat)
     rows = [_row(row, "unitsel units (English)", raw["units"], raw["start"],
@@ -92,9 +104,11 @@ def cli_speed(corpus: Path, data: Path, repeat: int, folder: Path, say: bool = T
     log("cli: unitsel synth of a GRID sentence and its transcode")
     clip = data / "video" / f"{sentence}.mpg"
     out = folder / "synth.mp4"
-    raw["synth"] = whole_process(unitsel_command(
+    synth = unitsel_command(
         "synth", "--alignment", str(data / "align" / f"{sentence}.align"), "--audio",
-        str(clip), "-c", str(corpus), "-o", str(out), "--quiet"), repeat)
+        str(clip), "-c", str(corpus), "-o", str(out), "--quiet")
+    whole_process(synth, 1)  # the bytecode caches of the synthesis modules
+    raw["synth"] = whole_process(synth, repeat)
     raw["synth_transcode"] = transcode(clip, folder / "transcode.mp4", repeat)
     rows.append(_row(row, "unitsel synth, 3 s GRID sentence", raw["synth"],
                      raw["synth_transcode"], "plain transcode of the clip",
