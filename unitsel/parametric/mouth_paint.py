@@ -16,6 +16,8 @@ The inner mouth
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
 
@@ -49,6 +51,25 @@ ROUNDED_CORNER_SHADOW = 0.15
 """Extra corner darkening of fully rounded lips (the corners of pursed lips sit deeper)."""
 
 
+@functools.cache
+def _hermite_basis(samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The cubic Hermite basis at ``samples`` steps of a span, shape (1, samples, 1) each."""
+    s = np.linspace(0.0, 1.0, samples, endpoint=False)[None, :, None]
+    basis = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    for b in basis:
+        b.setflags(write=False)  # shared by every call
+    return basis
+
+
+@functools.cache
+def _neighbours(n: int) -> np.ndarray:
+    """Indices of the previous, next and next-but-one point of a closed polygon of ``n``."""
+    index = np.arange(n)
+    neighbours = np.stack([(index - 1) % n, (index + 1) % n, (index + 2) % n])
+    neighbours.setflags(write=False)  # shared by every call
+    return neighbours
+
+
 def smooth_closed_curve(points: np.ndarray, samples: int = 6) -> np.ndarray:
     """A closed centripetal Catmull-Rom curve through ``points`` (N, 2), ``samples`` per span.
 
@@ -56,18 +77,15 @@ def smooth_closed_curve(points: np.ndarray, samples: int = 6) -> np.ndarray:
     rounds the polygon between them; a span of coincident points (closed lips) stays a point.
     """
     p1 = np.asarray(points, dtype=np.float64)
-    p0, p2, p3 = np.roll(p1, 1, axis=0), np.roll(p1, -1, axis=0), np.roll(p1, -2, axis=0)
-
-    def knot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return np.maximum(np.linalg.norm(b - a, axis=1) ** 0.5, 1e-6)[:, None]
-
-    d01, d12, d23 = knot(p0, p1), knot(p1, p2), knot(p2, p3)
+    p0, p2, p3 = p1[_neighbours(len(p1))]
+    # the three knot intervals at once: |b - a| ** 0.5 (np.linalg.norm's own sum of squares)
+    steps = np.stack([p1 - p0, p2 - p1, p3 - p2])
+    knots = np.maximum(np.sqrt(np.add.reduce(steps * steps, axis=2)) ** 0.5, 1e-6)[..., None]
+    d01, d12, d23 = knots
     # tangents of the centripetal parameterisation (Yuksel et al. 2011), Hermite form
     m1 = (p2 - p1) + d12 * ((p1 - p0) / d01 - (p2 - p0) / (d01 + d12))
     m2 = (p2 - p1) + d12 * ((p3 - p2) / d23 - (p3 - p1) / (d12 + d23))
-    s = np.linspace(0.0, 1.0, samples, endpoint=False)[None, :, None]
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    h00, h10, h01, h11 = _hermite_basis(samples)
     curve = (h00 * p1[:, None] + h10 * m1[:, None] + h01 * p2[:, None] + h11 * m2[:, None])
     return curve.reshape(-1, 2)
 
