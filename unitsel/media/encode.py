@@ -2,7 +2,8 @@
 
 Video
     libx264, ``yuv420p``, preset ``veryfast``, CRF 20 (:data:`VIDEO_OPTIONS`; one encoder
-    thread below :data:`THREADED_ENCODE_PIXELS`), the frame rate as an exact fraction (29.97 →
+    thread below :data:`THREADED_ENCODE_PIXELS`; from :data:`FAST_ANALYSIS_PIXELS` up, the
+    cheaper motion search of :data:`FAST_ANALYSIS`), the frame rate as an exact fraction (29.97 →
     30000/1001), ``+faststart`` so players can start before the whole file has arrived. RGB is
     converted to BT.601 limited-range yuv420p with OpenCV (what swscale does, in half the
     time). yuv420p needs an even width and height: an odd last column or row is cropped.
@@ -67,6 +68,16 @@ THREADED_ENCODE_PIXELS = 640 * 360
 """Frames smaller than this are encoded on one x264 thread: the renderer's thread fills the
 other core, and on 2 cores a single encoder thread beside it gave ~20 % more frames/s than
 x264's own frame threads (``benchmarks/bench_render.py``)."""
+FAST_ANALYSIS_PIXELS = 960 * 540
+"""Frames of at least this area (qHD; 720p and 1080p) are encoded with :data:`FAST_ANALYSIS`."""
+FAST_ANALYSIS = "me=dia:subme=1:partitions=i8x8,i4x4"
+"""x264's ``superfast`` analysis (diamond motion search, one subpixel refinement, no
+inter-partitions below 16x16) under ``veryfast``'s rate control (macroblock tree, 10-frame
+lookahead). Measured on 150 rendered 1280x720 frames (two held-out GRID sentences from an
+upscaled 720p corpus, ``benchmarks/bench_hd.py``'s speaker): 40 % less encoder CPU (30.9 →
+18.6 ms a frame, median of 3, loaded machine; 20.9 → 12.1 in another run), the file 0.5 %
+larger, PSNR against the rendered frames 42.85 → 42.75 dB. Smaller frames (GRID's 360x288, the
+demo's 512x512) keep ``veryfast``'s own analysis, and their output does not change."""
 PIXEL_FORMAT = "yuv420p"
 AUDIO_BITRATE = 128000
 AUDIO_OPTIONS = {"aac_coder": "fast"}
@@ -252,6 +263,8 @@ def encode_video(
                 settings = dict(VIDEO_OPTIONS if options is None else options)
                 if width * height < THREADED_ENCODE_PIXELS:
                     settings.setdefault("threads", "1")
+                if width * height >= FAST_ANALYSIS_PIXELS:
+                    settings.setdefault("x264-params", FAST_ANALYSIS)
                 video.options = settings
                 video.codec_context.time_base = 1 / rate
                 if audio is not None:
@@ -461,6 +474,8 @@ def write_frames(
 __all__ = [
     "AUDIO_BITRATE",
     "AUDIO_OPTIONS",
+    "FAST_ANALYSIS",
+    "FAST_ANALYSIS_PIXELS",
     "FRAME_PATTERN",
     "THREADED_ENCODE_PIXELS",
     "VIDEO_OPTIONS",
