@@ -395,6 +395,47 @@ def test_several_faces_largest_kept(grid_frames):
     assert len(notes) == 1 and "several faces" in notes[0] and "frame 0" in notes[0]
 
 
+
+class _SearchLog:
+    """The real HOG detector, recording the size and upsampling of every search it runs."""
+
+    def __init__(self, detector):
+        self.detector, self.searches = detector, []
+
+    def run(self, image, upsample, threshold):
+        self.searches.append((min(image.shape[:2]), upsample))
+        return self.detector.run(image, upsample, threshold)
+
+
+def _search_before_the_face(models, frames) -> tuple[list[face.FaceObservation], list]:
+    log = _SearchLog(models.detector)
+    tracker = face.FaceTracker(face.FaceModels(log, models.predictor))
+    observations = [tracker.update(gray) for gray in face.iter_gray(frames)]
+    return observations, log.searches
+
+
+def test_large_frames_are_searched_sparingly_before_the_first_face(models):
+    """bwwuzn's 12 grey or broken first frames: at GRID's size every search frame tries the
+    full size and every 5th the upsampled level; the same clip at 720p (scaled 2.5x into a
+    1280x720 frame, as benchmarks/bench_hd.py does) never upsamples and tries the full size on
+    every 5th search only, and still finds the face at frame 12."""
+    small = [rgb for _, rgb in video.iter_frames(clip(LOST_AT_START))][:16]
+
+    def hd(rgb):
+        big = cv2.resize(rgb, None, fx=2.5, fy=2.5, interpolation=cv2.INTER_CUBIC)
+        top, left = (720 - big.shape[0]) // 2, (1280 - big.shape[1]) // 2
+        return cv2.copyMakeBorder(big, top, 720 - big.shape[0] - top, left,
+                                  1280 - big.shape[1] - left, cv2.BORDER_REPLICATE)
+
+    observations, searches = _search_before_the_face(models, small)
+    assert [o.landmarks is not None for o in observations].index(True) == 12
+    assert (288, 1) in searches and searches.count((288, 0)) >= 9
+    observations, searches = _search_before_the_face(models, [hd(f) for f in small])
+    assert [o.landmarks is not None for o in observations].index(True) == 12
+    assert not any(upsample for _, upsample in searches)
+    full = searches.count((720, 0))
+    assert 1 <= full <= 3 and len(searches) - full >= 10  # the coarse level on every frame
+
 # --- measure_recording ----------------------------------------------------------------------
 
 
