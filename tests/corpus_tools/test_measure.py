@@ -284,6 +284,24 @@ def test_patch_resolution_follows_the_face_size_within_its_limits():
                       1 / np.sqrt(abs(np.linalg.det(to_canonical[:, :2]))))
 
 
+
+def test_patch_cut_is_lanczos_unless_the_patch_is_coarser_than_the_frame(grid_frames):
+    """A face at or below the patch resolution (GRID: 47 image pixels per unit cut to 57) is
+    cut with Lanczos, as every corpus was; a face above it (720p: ~117 cut to the 80-pixel
+    cap) bicubically (DOWNSCALE_CUT_INTERPOLATION)."""
+    frame = grid_frames[10]
+    geometry = canonical.LOWER_FACE.with_pixels_per_unit(canonical.MAX_PIXELS_PER_UNIT)
+    centre = np.array([[1.0, 0.0, -180.0], [0.0, 1.0, -170.0]])
+    for pixels_per_unit, flags in ((60.0, cv2.INTER_LANCZOS4), (117.0, cv2.INTER_CUBIC)):
+        to_canonical = centre / pixels_per_unit
+        to_patch = geometry.image_to_patch(to_canonical)
+        cut = canonical.warp_patch(frame, to_canonical, geometry)
+        expected = cv2.warpAffine(frame, to_patch, geometry.size, flags=flags,
+                                  borderMode=cv2.BORDER_REPLICATE)
+        other = cv2.warpAffine(frame, to_patch, geometry.size, borderMode=cv2.BORDER_REPLICATE,
+                               flags=cv2.INTER_CUBIC + cv2.INTER_LANCZOS4 - flags)
+        assert np.array_equal(cut, expected) and not np.array_equal(cut, other)
+
 def test_mask_is_bounded_by_the_jaw():
     geometry = canonical.LOWER_FACE
     mask = canonical.lower_face_mask(canonical.MEAN_SHAPE)

@@ -37,7 +37,9 @@ Resampling
     between pixel centres, and bilinear interpolation there is a low-pass filter: on a GRID
     recording, cutting its own patches bilinearly at 40 pixels per unit and pasting them back
     kept 0.61 of the mouth's Laplacian variance (relative to the eyes); Lanczos at 1.25x the
-    source resolution keeps all of it (1.00).
+    source resolution keeps all of it (1.00). A patch *coarser* than its frame (a face above the
+    :data:`MAX_PIXELS_PER_UNIT` cap: 720p and up) is cut bicubically
+    (:data:`DOWNSCALE_CUT_INTERPOLATION`), a fifth of Lanczos's cost (8x8 taps a pixel).
 """
 
 from __future__ import annotations
@@ -343,7 +345,8 @@ def warp_patch(frame: np.ndarray, to_canonical: np.ndarray,
     Returns
     -------
     ndarray, shape (geometry.height, geometry.width, 3), uint8
-        :data:`CUT_INTERPOLATION` warp; pixels that fall outside the frame repeat its border.
+        :data:`CUT_INTERPOLATION` (or, for a patch coarser than the frame,
+        :data:`DOWNSCALE_CUT_INTERPOLATION`) warp; pixels outside the frame repeat its border.
     """
     return warp_to_patch(frame, geometry.image_to_patch(to_canonical), geometry)
 
@@ -351,14 +354,27 @@ def warp_patch(frame: np.ndarray, to_canonical: np.ndarray,
 CUT_INTERPOLATION = 4
 """How patches are cut from frames (module docstring, Resampling): ``cv2.INTER_LANCZOS4``
 (the value, so that importing this module does not load OpenCV)."""
+DOWNSCALE_CUT_INTERPOLATION = 2
+"""How a patch coarser than its frame is cut: ``cv2.INTER_CUBIC``. Measured on an upscaled
+720p corpus of 6 GRID clips (``benchmarks/bench_hd.py``'s speaker, faces at 117 image pixels
+per unit cut to 80): the cut 5.0 → 1.0 ms a frame; rendered sharpness against the source
+frames shown (``benchmarks.measuring.source_sharpness``, 2 held-out and 2 corpus sentences)
+1.10, 1.03, 1.08, 0.97 with Lanczos and 1.16, 1.04, 1.12, 1.04 with it; the stored patches'
+own mouth Laplacian variance 9 % lower (an area pre-scale before the warp cost 46 % of it, and
+0.02-0.05 of the rendered ratios). Patches at or above their frame's resolution (GRID, the
+demo) are cut with Lanczos as before."""
 
 
 def warp_to_patch(frame: np.ndarray, image_to_patch: np.ndarray,
                   geometry: PatchGeometry = LOWER_FACE) -> np.ndarray:
-    """:func:`warp_patch` given the image → patch matrix (``geometry.image_to_patch``)."""
+    """:func:`warp_patch` given the image → patch matrix (``geometry.image_to_patch``):
+    Lanczos, or bicubic when the patch is coarser than the frame (module docstring)."""
     import cv2
 
-    return cv2.warpAffine(frame, image_to_patch, geometry.size, flags=CUT_INTERPOLATION,
+    linear = np.asarray(image_to_patch, dtype=np.float64)[:2, :2]
+    downscale = abs(linear[0, 0] * linear[1, 1] - linear[0, 1] * linear[1, 0]) < 1.0
+    flags = DOWNSCALE_CUT_INTERPOLATION if downscale else CUT_INTERPOLATION
+    return cv2.warpAffine(frame, image_to_patch, geometry.size, flags=flags,
                           borderMode=cv2.BORDER_REPLICATE)
 
 
