@@ -18,12 +18,21 @@ else runs, so the CPU seconds per second of video of the batch (all its processe
 next to one warm synthesiser's: how much the batch's processes cost beyond the work itself.
 The target is throughput ≥ 0.8 x N x the single rate; ``--dask`` also times ``--dask`` (a
 LocalCluster of N workers: the cluster's start is part of its time).
+
+One warm synthesiser is not one core: it renders on a second thread beside its encoder, and on
+GRID keeps ~1.8 cores busy when the machine lets it (its main thread, the encoder, is ~55 % of
+its CPU). N x its rate then needs N x 1.8 cores, more than a 2-core machine has. So the batch
+is also given next to **what the cores can give** at one warm synthesiser's cost:
+``min(N, cores) / (its CPU seconds per second of video)`` — the rate of every core busy
+rendering exactly as efficiently as it does — which measures the batch's own overheads (start,
+hand-over, idle workers) apart from the machine's size.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -107,17 +116,26 @@ def batch_speed(corpus: Path, names: Sequence[str], data: Path, folder: Path,
     local = batch_rate(corpus, jobs, workers, folder)
     floor = workers * single["rate"]
     label = f"{workers} x one warm process"
+    cores = min(workers, len(os.sched_getaffinity(0)))
+    capacity = cores / single["cpu_per_video_second"]
+    capacity_label = (f"{cores} cores at one warm synthesiser's "
+                      f"{single['cpu_per_video_second']:.3f} CPU s per video s")
     rows = [row("batch", f"one warm synthesiser, in process ({single['cores']:.1f} cores busy)",
                 single["rate"], "x real time"),
             row("batch", f"unitsel batch, {len(names)} jobs, --workers {workers}, whole "
                 "process", local["rate"], "x real time", floor, label, f"≥ {TARGET:g}"),
             row("batch", "the same, first job's start to last job's end",
                 local["span_rate"], "x real time", floor, label, f"≥ {TARGET:g}"),
+            row("batch", f"unitsel batch --workers {workers}, whole process, against what the "
+                "cores can give", local["rate"], "x real time", capacity, capacity_label),
+            row("batch", "the same, first job's start to last job's end", local["span_rate"],
+                "x real time", capacity, capacity_label),
             row("batch", f"CPU per second of video, unitsel batch --workers {workers} (whole "
                 "process, all workers)", local["cpu_per_video_second"], "CPU s",
                 single["cpu_per_video_second"], "one warm synthesiser", "≈ 1 (+ start-up)",
                 higher_is_better=False)]
-    raw = {"single": single, "local": local, "jobs": len(names)}
+    raw = {"single": single, "local": local, "jobs": len(names), "cores": cores,
+           "capacity": capacity}
     if dask:
         log(f"batch: unitsel batch --dask --workers {workers}")
         raw["dask"] = batch_rate(corpus, jobs, workers, folder, "--dask")

@@ -76,6 +76,35 @@ def test_job_list_errors_name_their_line(tmp_path):
     assert invalid[0].line == 3 and "give a 'text'" in invalid[0].reason
 
 
+_PREPARED = r"""
+import json, sys
+from unitsel.batch.jobs import read_jobs
+from unitsel.batch.runner import BatchSettings, prepare_fork
+jobs, _ = read_jobs(sys.argv[1])
+prepare_fork(jobs, BatchSettings(corpus=sys.argv[2], outdir="unused", alpha=0.2, beta=2.0))
+print(json.dumps([m in sys.modules for m in ("av", "unitsel.synthesizer", "unitsel.alignment",
+                                             "unitsel.text.mandarin")]))
+"""
+
+
+def test_the_parent_imports_what_the_jobs_need_before_the_workers_fork(small_grid_corpus,
+                                                                       tmp_path):
+    """PyAV, the alignment readers and the front end of each text job's language (a job
+    without ``lang`` speaks the corpus's, English here; the Mandarin one, pypinyin's
+    dictionaries, only for a Mandarin job): each worker inherits them instead of importing
+    them (0.3-0.6 s of CPU each)."""
+    def imported(rows: list) -> list[bool]:
+        jobs = _write_jsonl(tmp_path / "jobs.jsonl", rows)
+        done = subprocess.run([sys.executable, "-c", _PREPARED, str(jobs),
+                               str(small_grid_corpus)], capture_output=True, text=True,
+                              check=True)
+        return json.loads(done.stdout)
+
+    assert imported([_pair(HELD_OUT[0])]) == [True, True, True, False]
+    assert imported([{"name": "a", "text": "bin blue"}])[3] is False
+    assert imported([{"name": "a", "text": "bin blue"},
+                     {"name": "b", "text": "你好", "lang": "zh"}])[3] is True
+
 def test_batch_renders_the_valid_jobs_and_resumes(small_grid_corpus, tmp_path, capsys):
     jobs, out = _four_jobs(tmp_path), tmp_path / "out"
     status = main(["batch", str(jobs), "-c", str(small_grid_corpus), "-o", str(out),

@@ -208,12 +208,32 @@ def run_batch(jobs: Sequence[Job], settings: BatchSettings, *, workers: int = 1,
     return [outcomes[job.name] for job in jobs]
 
 
-def _prepare_fork() -> None:
-    """Import the synthesis once, before the workers fork, so each inherits it instead of
-    importing it (about a second each). The compiled search is not loaded: small lattices are
-    searched in numpy (:func:`unitsel.select.viterbi.search`), and a worker that meets a large
-    one loads the kernel from numba's cache itself."""
-    import unitsel.synthesizer  # noqa: F401
+def prepare_fork(jobs: Sequence[Job], settings: BatchSettings) -> None:
+    """Import what the jobs need once, before the workers fork, so each inherits it instead of
+    importing it: the synthesis, PyAV, the alignment readers (when a job has an alignment) and
+    the front end of each language a text job uses. Measured on 12 GRID alignment jobs: a
+    worker's first job took 0.6 s more CPU than the next ones with the synthesis alone
+    imported here (PyAV, the readers and the English tables 0.3-0.4 s of it, in every worker).
+    The compiled search is not loaded: small lattices are searched in numpy
+    (:func:`unitsel.select.viterbi.search`), and a worker that meets a large one loads the
+    kernel from numba's cache itself. Nothing stays open across the fork (no corpus, decoder
+    or espeak-ng)."""
+    import unitsel.synthesizer
+    from unitsel.media.video import load_pyav
+
+    load_pyav()
+    if any(job.alignment for job in jobs):
+        import unitsel.alignment
+    languages = {job.lang for job in jobs if job.text}
+    if None in languages:  # the corpus's language (opened and closed before the fork)
+        from unitsel.corpus import Corpus
+
+        with Corpus.open(settings.corpus) as corpus:
+            languages.add(corpus.language)
+    if "en" in languages:
+        import unitsel.text.english
+    if "zh" in languages:
+        import unitsel.text.mandarin  # noqa: F401
 
 
 def _run_local_pool(jobs: Sequence[Job], settings: BatchSettings, workers: int,
@@ -226,7 +246,7 @@ def _run_local_pool(jobs: Sequence[Job], settings: BatchSettings, workers: int,
 
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     if method == "fork":
-        _prepare_fork()
+        prepare_fork(jobs, settings)
     queue = list(reversed(jobs))
     while queue:
         pool = ProcessPoolExecutor(max_workers=min(workers, len(queue)),
@@ -317,5 +337,5 @@ def print_progress_bar(total: int, quiet: bool):
 
 
 __all__ = ["SUCCESS", "BatchSettings", "JobOutcome", "close_synthesizers", "exit_status",
-           "invalid_outcomes", "output_path", "print_progress_bar", "render_job", "run_batch",
-           "summary_table", "worker_synthesizer"]
+           "invalid_outcomes", "output_path", "prepare_fork", "print_progress_bar", "render_job",
+           "run_batch", "summary_table", "worker_synthesizer"]

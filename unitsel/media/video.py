@@ -318,6 +318,13 @@ class VideoReader:
         self.close()
 
 
+def load_pyav() -> None:
+    """Import PyAV now rather than at the first file opened: for a process about to fork
+    workers that all use it (``unitsel batch``), so they inherit it instead of each importing
+    it."""
+    import av  # noqa: F401
+
+
 def probe(path: str | Path) -> VideoInfo:
     """Frame rate, size, length and audio of a recording (decodes only its first frame).
 
@@ -532,5 +539,6 @@ __all__ = [
     "VideoInfo",
     "VideoReader",
     "iter_frames",
+    "load_pyav",
     "probe",
 ]
