@@ -69,14 +69,18 @@ def hd_folder(names: list[str], data: Path, folder: Path) -> Path:
 
 
 def build_rate(folder: Path, output: Path) -> tuple[float, int]:
-    """Frames/s of a one-process build of ``folder`` (models loaded beforehand)."""
+    """Frames/s of a one-process build of ``folder``: dlib's models loaded and the tracker's
+    compiled checks warmed up beforehand, untimed (as ``bench_floor.measure_rate`` does): a
+    one-time cost of ~1 s a process (numba's cache, imports) that the 450 frames measured here
+    would not amortise and a corpus of minutes does."""
     from corpus_tools.build import build_corpus, pair_folder
+    from corpus_tools.measure import measure_recording
     from unitsel.face.tracker import load_face_models
 
-    load_face_models()
     jobs, failures = pair_folder(folder)
     if failures:
         raise SystemExit(f"unpaired clips: {failures[:2]}")
+    measure_recording(jobs[0].video, models=load_face_models())
     clock = time.perf_counter()
     result = build_corpus(jobs, "en", output, show_progress=False)
     return result.frames / (time.perf_counter() - clock), result.frames
