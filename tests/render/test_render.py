@@ -567,6 +567,25 @@ def test_odd_sized_frames_are_cropped_to_even(tmp_path):
         assert (stream.width, stream.height) == (76, 100)
 
 
+
+def test_large_frames_get_the_fast_analysis_small_ones_keep_veryfast(tmp_path):
+    """x264 writes its settings into the stream (an SEI): 720p gets FAST_ANALYSIS (diamond
+    search, subme 1), GRID's 360x288 veryfast's own hexagon search and subme 2."""
+    from unitsel.media.encode import encode_video
+
+    rng = np.random.default_rng(5)
+    settings = {}
+    for width, height in ((1280, 720), (360, 288)):
+        frames = (rng.integers(0, 255, (height, width, 3), dtype=np.uint8) for _ in range(3))
+        out = tmp_path / f"{width}.mp4"
+        encode_video(frames, out, 25)
+        data = out.read_bytes()
+        start = data.index(b"x264 - core")
+        settings[width] = data[start:data.index(b"\0", start)].decode("ascii")
+    assert " me=dia " in settings[1280] and " subme=1 " in settings[1280]
+    assert " mbtree=1 " in settings[1280] and " rc_lookahead=10 " in settings[1280]
+    assert " me=hex " in settings[360] and " subme=2 " in settings[360]
+
 def test_frames_dir_has_pngs_and_wav(tmp_path, recording_frames, corpus):
     from unitsel.media.audio import AudioTrack
     from unitsel.media.encode import FRAME_PATTERN, write_frames
