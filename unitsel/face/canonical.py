@@ -361,7 +361,7 @@ per unit cut to 80): the cut 5.0 → 1.0 ms a frame; rendered sharpness against 
 frames shown (``benchmarks.measuring.source_sharpness``, 2 held-out and 2 corpus sentences)
 1.10, 1.03, 1.08, 0.97 with Lanczos and 1.16, 1.04, 1.12, 1.04 with it; the stored patches'
 own mouth Laplacian variance 9 % lower (an area pre-scale before the warp cost 46 % of it, and
-0.02-0.05 of the rendered ratios). Patches at or above their frame's resolution (GRID, the
+up to 0.05 of the rendered ratios). Patches at or above their frame's resolution (GRID, the
 demo) are cut with Lanczos as before."""
 
 
