@@ -149,23 +149,11 @@ def render_job(job: Job, settings: BatchSettings) -> JobOutcome:
                       started=started, finished=time.time())
 
 
-WORKER_OPENCV_THREADS = 1
-"""OpenCV threads in a local worker: the workers already fill the cores, and OpenCV's own
-pool on top (a thread per core in every worker, for patch-sized images) cost CPU: one warm
-synthesiser used 0.281 CPU s per second of GRID video with OpenCV's default 2 threads and
-0.259 with 1 (medians of 3 rounds of 6 held-out sentences; the corpus build's workers do the
-same, ``corpus_tools.pool``)."""
-
-
 def _watch_parent(parent: int) -> None:
     """In a local worker: exit as soon as the batch process ``parent`` is gone (killed), so no
-    worker renders on for a batch nobody waits for; OpenCV on
-    :data:`WORKER_OPENCV_THREADS` threads."""
+    worker renders on for a batch nobody waits for."""
     import signal
 
-    import cv2
-
-    cv2.setNumThreads(WORKER_OPENCV_THREADS)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
     _LOCAL.synthesizers = None  # never a synthesiser (an open decoder) forked from the parent
     watch_parent(parent)
