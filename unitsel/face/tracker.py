@@ -5,10 +5,7 @@ Tracking
     is ~10x slower than the landmarks. It looks for the face on the frame scaled down to a
     200-pixel short side first (:data:`DETECTION_SHORT_SIDE`), then at full size without
     upsampling, then upsampled once; a level that cannot find a face of the size last seen is
-    skipped, and until a first face is found the upsampled level runs on every 5th frame. On
-    frames of :data:`LARGE_FRAME_LINES` lines or more (720p, 1080p) the upsampled level never
-    runs, and until a first face is found the full-size level too runs on every 5th frame
-    only (the coarse one on every frame).
+    skipped, and until a first face is found the upsampled level runs on every 5th frame.
     Otherwise the box for frame t comes from the landmarks of frame t-1: their bounding box,
     enlarged and shifted the way the detector's boxes relate to the landmarks they yield
     (:data:`BOX_SCALE`, :data:`BOX_SHIFT`, measured on GRID). Each frame's landmarks must pass
@@ -84,13 +81,9 @@ DETECTOR_WINDOW = 80
 UPSAMPLED_SEARCH_EVERY = 5
 """Before any face is found, the upsampled (4x slower) search runs on every 5th frame."""
 LARGE_FRAME_LINES = 540
-"""Frames with at least this short side (qHD and up) are searched more sparingly (module
-docstring): on a 1280x720 frame without a face the full-size search costs ~0.09 s and the
-upsampled one ~0.4 s, 10-40x the landmarks; a face under the detector's 80 pixels (what only
-the upsampled search finds) is under a seventh of such a frame's height, too small for a
-corpus's patches (``unitsel.face.canonical.MIN_PIXELS_PER_UNIT``), and a face the coarse level
-misses is found at most 4 frames late. Smaller frames (GRID's 288 lines, the demo's 512) are
-searched as before."""
+"""Frames of this short side and more (720p: a faceless frame's full-size search ~0.09 s, the
+upsampled one ~0.4 s) skip the upsampled level (faces under 80 px) and, before the first face,
+try the full size on every 5th search only (the coarse level on every frame); GRID, demo: not."""
 
 MIN_EYE_DISTANCE = 8.0
 MAX_SCALE_CHANGE = 0.25
@@ -460,29 +453,20 @@ class FaceTracker:
         return boxes[int(np.argmax(areas))]
 
     def _detection_levels(self, shape: tuple[int, int]) -> list[tuple[float, int]]:
-        """``(scale, upsample)`` to try in turn (module docstring).
-
-        Coarse first (cheap, and enough for the large face of a talking-head recording), then
-        full size, then upsampled once — each only where the face can be: once a face has been
-        seen, its size rules out the levels that could not find it again; before that, the
-        slow upsampled search runs on every :data:`UPSAMPLED_SEARCH_EVERY`-th frame only. A
-        large frame (:data:`LARGE_FRAME_LINES`) has no upsampled level, and before the first
-        face its full-size level is the sparse one.
-        """
-        coarse = DETECTION_SHORT_SIDE / min(shape)
-        large = min(shape) >= LARGE_FRAME_LINES
+        """``(scale, upsample)`` to try in turn (module docstring): coarse first (cheap, and
+        enough for a talking head's face), full size, upsampled once — each only where the face
+        can be (its last size rules levels out; before the first face the slow level runs on
+        every :data:`UPSAMPLED_SEARCH_EVERY`-th search; large frames: :data:`LARGE_FRAME_LINES`)."""
+        coarse, large = DETECTION_SHORT_SIDE / min(shape), min(shape) >= LARGE_FRAME_LINES
         size = None if self._last_box is None else float(self._last_box[2] - self._last_box[0])
-        sparse_turn = self._searches % UPSAMPLED_SEARCH_EVERY == 0
-        levels = []
+        sparse_turn, levels = self._searches % UPSAMPLED_SEARCH_EVERY == 0, []
         if coarse < 0.9 and (size is None or size * coarse >= 1.2 * DETECTOR_WINDOW):
             levels.append((coarse, 0))
         if not (large and size is None and not sparse_turn):
             levels.append((1.0, 0))
         if size is None:
-            if sparse_turn and not large:
-                levels.append((1.0, 1))
             self._searches += 1
-        elif size < 1.5 * DETECTOR_WINDOW and not large:
+        if not large and (sparse_turn if size is None else size < 1.5 * DETECTOR_WINDOW):
             levels.append((1.0, 1))
         return levels
 
