@@ -128,8 +128,8 @@ def batch_speed(corpus: Path, names: Sequence[str], data: Path, folder: Path,
                 local["span_rate"], "x real time", floor, label, f"≥ {TARGET:g}"),
             row("batch", f"unitsel batch --workers {workers}, whole process, against what the "
                 "cores can give", local["rate"], "x real time", capacity, capacity_label),
-            row("batch", "the same, first job's start to last job's end", local["span_rate"],
-                "x real time", capacity, capacity_label),
+            row("batch", "the same over the jobs' span, against what the cores can give",
+                local["span_rate"], "x real time", capacity, capacity_label),
             row("batch", f"CPU per second of video, unitsel batch --workers {workers} (whole "
                 "process, all workers)", local["cpu_per_video_second"], "CPU s",
                 single["cpu_per_video_second"], "one warm synthesiser", "≈ 1 (+ start-up)",
