@@ -80,6 +80,10 @@ DETECTOR_WINDOW = 80
 """dlib's HOG frontal detector finds faces of about this many pixels and more."""
 UPSAMPLED_SEARCH_EVERY = 5
 """Before any face is found, the upsampled (4x slower) search runs on every 5th frame."""
+LARGE_FRAME_LINES = 540
+"""Frames of this short side and more (720p: a faceless frame's full-size search ~0.09 s, the
+upsampled one ~0.4 s) skip the upsampled level (faces under 80 px) and, before the first face,
+try the full size on every 5th search only (the coarse level on every frame); GRID, demo: not."""
 
 MIN_EYE_DISTANCE = 8.0
 MAX_SCALE_CHANGE = 0.25
@@ -449,24 +453,20 @@ class FaceTracker:
         return boxes[int(np.argmax(areas))]
 
     def _detection_levels(self, shape: tuple[int, int]) -> list[tuple[float, int]]:
-        """``(scale, upsample)`` to try in turn (module docstring).
-
-        Coarse first (cheap, and enough for the large face of a talking-head recording), then
-        full size, then upsampled once — each only where the face can be: once a face has been
-        seen, its size rules out the levels that could not find it again; before that, the
-        slow upsampled search runs on every :data:`UPSAMPLED_SEARCH_EVERY`-th frame only.
-        """
-        coarse = DETECTION_SHORT_SIDE / min(shape)
+        """``(scale, upsample)`` to try in turn (module docstring): coarse first (cheap, and
+        enough for a talking head's face), full size, upsampled once — each only where the face
+        can be (its last size rules levels out; before the first face the slow level runs on
+        every :data:`UPSAMPLED_SEARCH_EVERY`-th search; large frames: :data:`LARGE_FRAME_LINES`)."""
+        coarse, large = DETECTION_SHORT_SIDE / min(shape), min(shape) >= LARGE_FRAME_LINES
         size = None if self._last_box is None else float(self._last_box[2] - self._last_box[0])
-        levels = []
+        sparse_turn, levels = self._searches % UPSAMPLED_SEARCH_EVERY == 0, []
         if coarse < 0.9 and (size is None or size * coarse >= 1.2 * DETECTOR_WINDOW):
             levels.append((coarse, 0))
-        levels.append((1.0, 0))
+        if not (large and size is None and not sparse_turn):
+            levels.append((1.0, 0))
         if size is None:
-            if self._searches % UPSAMPLED_SEARCH_EVERY == 0:
-                levels.append((1.0, 1))
             self._searches += 1
-        elif size < 1.5 * DETECTOR_WINDOW:
+        if not large and (sparse_turn if size is None else size < 1.5 * DETECTOR_WINDOW):
             levels.append((1.0, 1))
         return levels
 
