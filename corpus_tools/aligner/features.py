@@ -398,7 +398,7 @@ __all__ = [
     "band_levels",
     "cepstra",
     "hmm_features",
-        "load_audio",
+    "load_audio",
     "match_noise",
     "mel_energies",
     "mel_filterbank",

@@ -128,11 +128,12 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
                            high[lo:hi] - np.percentile(high[lo:hi], 10))
         if onset and after.label not in STOP_ONSETS:
             moved = _walk(above, out[k] - lo * HOP_SECONDS, ONSET_DB, ONSET_REACH, -1)
-            if moved + lo * HOP_SECONDS > out[k - 1]:  # a pause with no quiet: left alone
+            # a pause with no quiet (what is left of it shorter than a pause): left alone
+            if moved + lo * HOP_SECONDS - out[k - 1] >= SPHINX_MIN_PAUSE:
                 out[k] = moved + lo * HOP_SECONDS
         elif not onset:
             moved = _walk(above, out[k] - lo * HOP_SECONDS, CODA_DB, CODA_REACH, +1)
-            if moved + lo * HOP_SECONDS < out[k + 1]:
+            if out[k + 1] - (moved + lo * HOP_SECONDS) >= SPHINX_MIN_PAUSE:
                 out[k] = moved + lo * HOP_SECONDS
     return out
 

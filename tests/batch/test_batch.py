@@ -90,8 +90,8 @@ print(json.dumps([m in sys.modules for m in ("av", "unitsel.synthesizer", "units
 def test_the_parent_imports_what_the_jobs_need_before_the_workers_fork(small_grid_corpus,
                                                                        tmp_path):
     """PyAV, the alignment readers and the front end of each text job's language (a job
-    without ``lang`` speaks the corpus's, English here; the Mandarin one, pypinyin's
-    dictionaries, only for a Mandarin job): each worker inherits them instead of importing
+    without ``lang`` speaks the corpus's, English here; the Mandarin front end only for a
+    Mandarin job): each worker inherits them instead of importing
     them (0.3-0.6 s of CPU each)."""
     def imported(rows: list) -> list[bool]:
         jobs = _write_jsonl(tmp_path / "jobs.jsonl", rows)
@@ -104,6 +104,7 @@ def test_the_parent_imports_what_the_jobs_need_before_the_workers_fork(small_gri
     assert imported([{"name": "a", "text": "bin blue"}])[3] is False
     assert imported([{"name": "a", "text": "bin blue"},
                      {"name": "b", "text": "你好", "lang": "zh"}])[3] is True
+
 
 def test_batch_renders_the_valid_jobs_and_resumes(small_grid_corpus, tmp_path, capsys):
     jobs, out = _four_jobs(tmp_path), tmp_path / "out"

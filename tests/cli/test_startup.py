@@ -46,9 +46,10 @@ def loaded_by(argv: list[str], env: dict | None = None) -> list[str]:
 
 
 def test_units_loads_no_heavy_library():
-    assert loaded_by(["units", "bin blue at f two now", "--lang", "en"]) == []
-    assert loaded_by(["units", "你好，银行行长。"]) == []  # jieba's words, pypinyin's readings:
-    # the tables
+    for _ in range(2):  # the first run may build the tables (jieba's words, pypinyin's
+        english = loaded_by(["units", "bin blue at f two now", "--lang", "en"])  # readings,
+        mandarin = loaded_by(["units", "你好，银行行长。"])  # CMUdict) into the user cache
+    assert english == [] and mandarin == []
 
 
 def test_blend_choices_are_the_compositors():

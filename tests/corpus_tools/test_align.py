@@ -250,6 +250,14 @@ def test_pause_edges_move_onto_the_speech():
     stop = [*units[:1], unit("B", 0), *units[2:]]
     assert aligner.refine_pause_edges(units, bounds, (full, high))[1] == pytest.approx(0.795)
     assert aligner.refine_pause_edges(stop, bounds, (full, high))[1] == 1.0
+    # weak speech through a whole pause: the walk stops at its reach, not at a quiet frame,
+    # and the pause keeps at least a pause's length (it is not shrunk to a few ms)
+    gap = bounds.copy()
+    gap[5] = 2.21
+    full[:], high[:] = 0.0, 0.0
+    full[100:200], full[200:221], full[221:280] = 30.0, 5.0, 30.0
+    refined = aligner.refine_pause_edges(units, gap, (full, high))
+    assert refined[5] - refined[4] >= aligner.SPHINX_MIN_PAUSE, refined
 
 
 def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():

@@ -284,7 +284,6 @@ def test_patch_resolution_follows_the_face_size_within_its_limits():
                       1 / np.sqrt(abs(np.linalg.det(to_canonical[:, :2]))))
 
 
-
 def test_patch_cut_is_lanczos_unless_the_patch_is_coarser_than_the_frame(grid_frames):
     """A face at or below the patch resolution (GRID: 47 image pixels per unit cut to 57) is
     cut with Lanczos, as every corpus was; a face above it (720p: ~117 cut to the 80-pixel
@@ -301,6 +300,7 @@ def test_patch_cut_is_lanczos_unless_the_patch_is_coarser_than_the_frame(grid_fr
         other = cv2.warpAffine(frame, to_patch, geometry.size, borderMode=cv2.BORDER_REPLICATE,
                                flags=cv2.INTER_CUBIC + cv2.INTER_LANCZOS4 - flags)
         assert np.array_equal(cut, expected) and not np.array_equal(cut, other)
+
 
 def test_mask_is_bounded_by_the_jaw():
     geometry = canonical.LOWER_FACE
@@ -411,7 +411,6 @@ def test_several_faces_largest_kept(grid_frames):
     assert all(o.landmarks[:, 0].max() < 360 for o in observations)  # the larger, left face
     notes = tracker.notes(25.0)
     assert len(notes) == 1 and "several faces" in notes[0] and "frame 0" in notes[0]
-
 
 
 class _SearchLog:

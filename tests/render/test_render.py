@@ -241,7 +241,6 @@ def test_morph_layers_blend_shape_and_images(corpus):
 # --- background --------------------------------------------------------------------------------
 
 
-
 def test_join_dissolve_keeps_the_heavier_runs_detail(corpus):
     """The fine band of a join comes (almost) from the heavier run: the in-between patch has
     about its Laplacian variance, where a plain cross-dissolve averages detail away."""
@@ -567,7 +566,6 @@ def test_odd_sized_frames_are_cropped_to_even(tmp_path):
         assert (stream.width, stream.height) == (76, 100)
 
 
-
 def test_large_frames_get_the_fast_analysis_small_ones_keep_veryfast(tmp_path):
     """x264 writes its settings into the stream (an SEI): 720p gets FAST_ANALYSIS (diamond
     search, subme 1), GRID's 360x288 veryfast's own hexagon search and subme 2."""
@@ -585,6 +583,7 @@ def test_large_frames_get_the_fast_analysis_small_ones_keep_veryfast(tmp_path):
     assert " me=dia " in settings[1280] and " subme=1 " in settings[1280]
     assert " mbtree=1 " in settings[1280] and " rc_lookahead=10 " in settings[1280]
     assert " me=hex " in settings[360] and " subme=2 " in settings[360]
+
 
 def test_frames_dir_has_pngs_and_wav(tmp_path, recording_frames, corpus):
     from unitsel.media.audio import AudioTrack

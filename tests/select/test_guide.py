@@ -107,7 +107,7 @@ def test_guide_predicts_held_out_sentences_better_than_the_default_dvm(corpus):
 
 
 def test_contrast_scales_the_guide_about_its_mean_and_durations_weigh(corpus):
-    """DESIGN.md §4 "Trajectory guide": H_g = mean + c (H_avg - mean); a duration weight moves
+    """unitsel.select.guide's contrast, H_g = mean + c (H_avg - mean); a duration weight moves
     the prediction (and leaving both out is the plain context-weighted mean)."""
     utterance = utterance_of("pwad2n")
     plain = build_lattice(corpus, utterance, guide_contrast=1.0).guide_track

@@ -73,3 +73,14 @@ def test_a_damaged_table_is_rebuilt(tmp_path, monkeypatch):
             hanzi_readings.ReadingTable(path.read_bytes()[:-1])
     finally:
         hanzi_readings.reading_table.cache_clear()
+
+
+def test_a_lone_surrogate_is_not_hanzi_but_a_clear_error(table):
+    """Undecodable command-line bytes arrive as lone surrogates: no reading, and the front end
+    names the character (no UnicodeEncodeError)."""
+    from unitsel.errors import UnitselError
+    from unitsel.text.mandarin import mandarin_syllables
+
+    assert not table.has("\udcff")
+    with pytest.raises(UnitselError, match="U\\+DCFF"):
+        mandarin_syllables("你\udcff好")

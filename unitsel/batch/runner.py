@@ -211,9 +211,10 @@ def run_batch(jobs: Sequence[Job], settings: BatchSettings, *, workers: int = 1,
 def prepare_fork(jobs: Sequence[Job], settings: BatchSettings) -> None:
     """Import what the jobs need once, before the workers fork, so each inherits it instead of
     importing it: the synthesis, PyAV, the alignment readers (when a job has an alignment) and
-    the front end of each language a text job uses. Measured on 12 GRID alignment jobs: a
-    worker's first job took 0.6 s more CPU than the next ones with the synthesis alone
-    imported here (PyAV, the readers and the English tables 0.3-0.4 s of it, in every worker).
+    the front-end modules of each language a text job uses (each worker still maps its
+    tables). Measured on 12 GRID alignment jobs: a worker's first job took 0.6 s more CPU
+    than the next ones with the synthesis alone imported here (PyAV, the readers and the
+    English tables 0.3-0.4 s of it, in every worker).
     The compiled search is not loaded: small lattices are searched in numpy
     (:func:`unitsel.select.viterbi.search`), and a worker that meets a large one loads the
     kernel from numba's cache itself. Nothing stays open across the fork (no corpus, decoder
@@ -228,8 +229,11 @@ def prepare_fork(jobs: Sequence[Job], settings: BatchSettings) -> None:
     if None in languages:  # the corpus's language (opened and closed before the fork)
         from unitsel.corpus import Corpus
 
-        with Corpus.open(settings.corpus) as corpus:
-            languages.add(corpus.language)
+        try:
+            with Corpus.open(settings.corpus) as corpus:
+                languages.add(corpus.language)
+        except (OSError, UnitselError):  # each job reports the corpus itself
+            languages.update(("en", "zh"))
     if "en" in languages:
         import unitsel.text.english
     if "zh" in languages:

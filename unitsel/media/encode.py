@@ -263,8 +263,8 @@ def encode_video(
                 settings = dict(VIDEO_OPTIONS if options is None else options)
                 if width * height < THREADED_ENCODE_PIXELS:
                     settings.setdefault("threads", "1")
-                if width * height >= FAST_ANALYSIS_PIXELS:
-                    settings.setdefault("x264-params", FAST_ANALYSIS)
+                if options is None and width * height >= FAST_ANALYSIS_PIXELS:
+                    settings["x264-params"] = FAST_ANALYSIS  # a caller's options stay theirs
                 video.options = settings
                 video.codec_context.time_base = 1 / rate
                 if audio is not None:

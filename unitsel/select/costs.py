@@ -39,7 +39,7 @@ DEFAULT_GAMMA = 0.0
 # by an independent dlib meter on 29 of those sentences, beta = 2 is within one paired standard
 # error of beta = 4 (the best) with fewer joins (9.0 vs 11.5 a sentence): the rule alpha was
 # chosen by. The second round (the guide's contrast and duration weight, `tune_guide.py
-# --tuning-only`, 212 sentences) kept it: beta = 3 gains 0.004 in r(height) and 0.008 in r(width)
+# --tuning-only`, 211 sentences) kept it: beta = 3 gains 0.004 in r(height) and 0.008 in r(width)
 # for two more joins a sentence.
 DEFAULT_BETA = 2.0
 # VD lies in [0, 2]; w_b = 0.5 makes the farthest backoff (D = 1) cost a quarter of the worst

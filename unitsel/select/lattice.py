@@ -518,6 +518,8 @@ def select_units(
     trees: str | ConfusionTrees = "corpus",
     exclude_labels: Iterable[str] = (),
     guide_tau: float = DEFAULT_TAU,
+    guide_contrast: float = DEFAULT_CONTRAST,
+    guide_duration_scale: float | None = DEFAULT_DURATION_SCALE,
 ) -> Selection:
     """Choose one corpus clip per target unit of ``utterance`` (DESIGN.md §4).
 
@@ -542,8 +544,8 @@ def select_units(
     trees : {"corpus", "default"} or ConfusionTrees
     exclude_labels : iterable of str
         Labels treated as absent from the corpus (they back off).
-    guide_tau : float
-        Temperature of the guide's context weights.
+    guide_tau, guide_contrast, guide_duration_scale
+        The guide's context temperature, contrast and duration scale (:func:`build_lattice`).
 
     Returns
     -------
@@ -559,7 +561,9 @@ def select_units(
     """
     CostWeights(alpha, gamma, backoff_weight, beta)  # bad weights fail before any work
     lattice = build_lattice(corpus, utterance, hardness=hardness, trees=trees,
-                            exclude_labels=exclude_labels, guide_tau=guide_tau)
+                            exclude_labels=exclude_labels, guide_tau=guide_tau,
+                            guide_contrast=guide_contrast,
+                            guide_duration_scale=guide_duration_scale)
     return lattice.select(alpha=alpha, beta=beta, gamma=gamma, backoff_weight=backoff_weight,
                           prune_to=prune_to)
 

@@ -142,6 +142,8 @@ class ReadingTable:
         self._data = data
 
     def _char(self, char: str) -> list[str] | None:
+        if "\ud800" <= char <= "\udfff":  # a lone surrogate (undecodable input): no reading
+            return None
         line = self._chars.find(char.encode("utf-8") + b"\t")
         return None if line is None else line.decode("utf-8").split("\t")
 
