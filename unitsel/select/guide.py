@@ -48,10 +48,14 @@ GUIDE_BINS = 8
 DEFAULT_TAU = 0.1
 """Temperature of the context weights, in VD units: of 0.05, 0.1 and 0.3, the best planned
 lip tracks in the 5-fold cross-validation that chose beta (``benchmarks/tune_guide.py``)."""
-DEFAULT_CONTRAST = 1.5
+DEFAULT_CONTRAST = 1.25
 """Scale of the guide's deviation from its utterance mean (module docstring); 1 is the plain
-weighted mean. Chosen with :data:`DEFAULT_DURATION_SCALE` by 5-fold cross-validation on
-planned lip tracks (``benchmarks/tune_guide.py``, README "Trajectory guide, 5-fold")."""
+weighted mean. 5-fold cross-validation on planned lip tracks (``benchmarks/tune_guide.py
+--tuning-only``, README "Trajectory guide, 5-fold") puts 1.25 to 2 within noise of each other
+(1.5 best in height); on a 10-recording corpus 1.5 let a rendered bilabial stop 0.03 short of
+closing and a join come out faster than the recordings' 95th percentile (the guide averages
+fewer clips there and undershoots less), so the default is the smallest contrast of that
+range, which keeps both."""
 DEFAULT_DURATION_SCALE = 0.25
 """sigma_d of the duration weight (module docstring), in natural-log units of the duration
 ratio; ``None`` leaves durations out (the guide before issue #12's second round)."""
