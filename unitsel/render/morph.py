@@ -32,9 +32,10 @@ The morph
     0.55 as sharp (Laplacian variance relative to the eyes, before encoding) as the recording,
     the heavier run alone 0.73, the two bands 0.69 with an exponent of 8 (measured before the
     exponent became 3: at 8 the re-detected mouth jumped faster than the recordings' 95th
-    percentile at one GRID join). With ``normalised_shapes=True`` (off by default) the shapes
-    blended are the normalised ones and each layer is warped from the shape its pixels show
-    (its measured landmarks), in the same single warp.
+    percentile at one GRID join; it is 6 now, :data:`DETAIL_SHARPNESS`). With
+    ``normalised_shapes=True`` (off by default) the shapes blended are the normalised ones and
+    each layer is warped from the shape its pixels show (its measured landmarks), in the same
+    single warp.
 """
 
 from __future__ import annotations
@@ -57,10 +58,14 @@ BORDER_POINTS_PER_SIDE = 5
 DETAIL_SIGMA = 0.04
 """Scale (canonical units) below which the join dissolve takes detail from the heavier run."""
 
-DETAIL_SHARPNESS = 3.0
+DETAIL_SHARPNESS = 6.0
 """Exponent on the run weights for the fine band of the dissolve (module docstring). At 8 the
 detail switched runs so abruptly that the re-detected mouth jumped faster than the recordings'
-95th percentile at a GRID join (tests/synthesis); 3 keeps the joins as smooth as before."""
+95th percentile at a GRID join (tests/synthesis); 3 kept the joins as smooth as before. 6
+(2026-12-17, with the guide's contrast): the join-speed and closure tests pass; on 20
+cross-validation GRID sentences the meter's r moves by 0.000 ± 0.003 (height) and +0.006 ±
+0.011 (width) against 3 and the sharpness against the source frames 1.006 → 1.025; on the demo
+speaker, whose frames lie ~60 % in join windows, `unitsel say`'s test sentence 0.94 → 0.98."""
 
 FLAT_TOLERANCE = 1e-9
 """Triangles whose destination covers no more area than this are not drawn
