@@ -30,6 +30,7 @@ from corpus_tools.cli.align import add_align_command
 from corpus_tools.cli.demo import add_demo_corpus_command
 from corpus_tools.cli.design import add_design_command
 from unitsel import __version__
+from unitsel.batch.dask import add_engine_arguments
 from unitsel.cli.boundary import run_command
 from unitsel.cli.synth import add_tier_arguments
 from unitsel.errors import UnitselError
@@ -72,13 +73,8 @@ def _add_build(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--keep-going", action="store_true",
                    help="index the recordings that can be and list the others (default: a "
                    "failure writes nothing)")
-    engine = p.add_mutually_exclusive_group()
-    engine.add_argument("--dask", action="store_true",
-                        help="measure on a Dask LocalCluster of N (--workers) processes; this "
-                        "process writes the corpus (needs pip install 'unitsel[dask]')")
-    engine.add_argument("--scheduler", metavar="ADDRESS",
-                        help="measure on the Dask cluster of this scheduler (tcp://HOST:8786); "
-                        "every worker must see the recordings at the same paths")
+    add_engine_arguments(p, "measure the recordings (this process writes the corpus)",
+                         "the recordings")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     p.set_defaults(run=_run_build, command="build")
     return p

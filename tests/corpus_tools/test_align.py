@@ -37,6 +37,21 @@ def _grid_words(name: str) -> list[tuple[float, float, str]]:
     return [(int(a) / 25000, int(b) / 25000, w) for a, b, w in rows if w not in ("sil", "sp")]
 
 
+def _joined_grid_clips(names: list[str]):
+    """The GRID clips ``names`` as one recording: its audio, every word's (start, end) on the
+    joined clock, and the transcript without punctuation."""
+    pieces, truth, texts, offset = [], [], [], 0.0
+    for name in names:
+        audio = aligner.load_audio(GRID / "video" / f"{name}.mpg")
+        words = _grid_words(name)
+        truth += [(start + offset, end + offset) for start, end, _ in words]
+        texts.append(" ".join(w for *_, w in words))
+        pieces.append(audio.samples)
+        offset += audio.duration
+    joined = aligner.Audio(np.concatenate(pieces), audio.sample_rate, "joined GRID clips")
+    return joined, truth, " ".join(texts)
+
+
 def _write_wav(path: Path, samples: np.ndarray, rate: int = 16000) -> Path:
     pcm = np.clip(np.round(samples * 32767), -32768, 32767).astype("<i2")
     with wave.open(str(path), "wb") as out:
@@ -267,16 +282,8 @@ def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
     boundaries within 40 ms before; PocketSphinx's first pass 87.5 %, the DTW's 71.7 %)."""
     _need(GRID / "video")
     names = sorted(p.stem for p in (GRID / "align").glob("*.align"))[::10][:10]
-    pieces, truth, texts, offset = [], [], [], 0.0
-    for name in names:
-        audio = aligner.load_audio(GRID / "video" / f"{name}.mpg")
-        words = _grid_words(name)
-        truth += [(start + offset, end + offset) for start, end, _ in words]
-        texts.append(" ".join(w for *_, w in words))
-        pieces.append(audio.samples)
-        offset += audio.duration
-    joined = aligner.Audio(np.concatenate(pieces), audio.sample_rate, "joined GRID clips")
-    result = aligner.align_audio([joined], [" ".join(texts)], "en",
+    joined, truth, text = _joined_grid_clips(names)
+    result = aligner.align_audio([joined], [text], "en",
                                  letter_names=GRID_LETTER_NAMES)[0]
     _check_tiling(result, joined.duration)
     errors = [x for (start, end), word in zip(truth, result.words, strict=True)
@@ -474,16 +481,7 @@ def test_a_long_recording_is_aligned_in_chunks(monkeypatch):
     _need(GRID / "video")
     pytest.importorskip("pocketsphinx")
     names = sorted(p.stem for p in (GRID / "align").glob("*.align"))[::10]
-    pieces, truth, texts, offset = [], [], [], 0.0
-    for name in names:
-        audio = aligner.load_audio(GRID / "video" / f"{name}.mpg")
-        words = _grid_words(name)
-        truth += [(start + offset, end + offset) for start, end, _ in words]
-        texts.append(" ".join(w for *_, w in words))
-        pieces.append(audio.samples)
-        offset += audio.duration
-    joined = aligner.Audio(np.concatenate(pieces), audio.sample_rate, "joined GRID clips")
-    text = " ".join(texts)
+    joined, truth, text = _joined_grid_clips(names)
     rough = aligner.dtw_align(joined, text, "en", letter_names=GRID_LETTER_NAMES)
     assert len(chunk_cuts(rough, 30.0)) >= 2
     result = aligner.align_audio([joined], [text], "en", letter_names=GRID_LETTER_NAMES)[0]

@@ -10,6 +10,7 @@ the jobs it is given.
 
 from __future__ import annotations
 
+import argparse
 import logging
 import uuid
 from collections.abc import Callable, Sequence
@@ -17,6 +18,18 @@ from collections.abc import Callable, Sequence
 from unitsel.batch.jobs import Job
 from unitsel.batch.runner import BatchSettings, JobOutcome, render_job
 from unitsel.errors import UnitselError
+
+
+def add_engine_arguments(parser: argparse.ArgumentParser, work: str, shared: str) -> None:
+    """``--dask`` and ``--scheduler ADDRESS`` (exclusive) for a command that runs ``work`` on
+    Dask workers; ``shared`` says what every worker must see at the same paths."""
+    engine = parser.add_mutually_exclusive_group()
+    engine.add_argument("--dask", action="store_true",
+                        help=f"{work} on a Dask LocalCluster of N (--workers) processes (needs "
+                        "pip install 'unitsel[dask]')")
+    engine.add_argument("--scheduler", metavar="ADDRESS",
+                        help=f"{work} on the Dask cluster of this scheduler (tcp://HOST:8786); "
+                        f"every worker must see {shared} at the same paths")
 
 
 def check_distributed():
@@ -80,4 +93,4 @@ def run_on_dask(jobs: Sequence[Job], settings: BatchSettings, workers: int,
             cluster.close()
 
 
-__all__ = ["check_distributed", "open_client", "run_on_dask"]
+__all__ = ["add_engine_arguments", "check_distributed", "open_client", "run_on_dask"]

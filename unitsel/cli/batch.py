@@ -17,6 +17,7 @@ import os
 import time
 from pathlib import Path
 
+from unitsel.batch.dask import add_engine_arguments
 from unitsel.errors import UnitselError
 from unitsel.files import write_atomically, write_stdout
 
@@ -43,13 +44,7 @@ def add_batch_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("--workers", type=int, default=1, metavar="N",
                    help="processes rendering at once (default 1; with --dask the "
                    "LocalCluster's workers)")
-    engine = p.add_mutually_exclusive_group()
-    engine.add_argument("--dask", action="store_true",
-                        help="run the jobs on a Dask LocalCluster of N worker processes "
-                        "(needs unitsel[dask])")
-    engine.add_argument("--scheduler", metavar="ADDRESS",
-                        help="run the jobs on the Dask cluster of this scheduler "
-                        "(tcp://HOST:PORT; the corpus and OUTDIR on shared storage)")
+    add_engine_arguments(p, "run the jobs", "the corpus and OUTDIR")
     add_search_weights(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run_batch_command)
