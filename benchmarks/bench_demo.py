@@ -37,8 +37,8 @@ def render_speed(language: str, sentences: int, folder: Path) -> dict[str, float
 
     from corpus_tools.demo_corpus import (
         CRF,
-        DEFAULT_SENTENCES,
         FPS,
+        default_sentences,
         render_recording,
         shipped_script,
     )
@@ -48,7 +48,7 @@ def render_speed(language: str, sentences: int, folder: Path) -> dict[str, float
     from unitsel.parametric.dvm import DynamicVisemeModel
 
     cv2.setNumThreads(1)
-    texts = (shipped_script(language, DEFAULT_SENTENCES, 0) or [])[:sentences]
+    texts = (shipped_script(language, default_sentences(language), 0) or [])[:sentences]
     if not texts:
         raise SystemExit(f"no shipped {language} demo script")
     speaker, model = DemoSpeaker(seed=0), DynamicVisemeModel(language)
@@ -83,16 +83,17 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="unitsel_demo_") as tmp:
         figures = render_speed(args.lang, args.sentences, Path(tmp))
     per_sentence = figures["frames"] / figures["sentences"]
-    from corpus_tools.demo_corpus import DEFAULT_SENTENCES
+    from corpus_tools.demo_corpus import default_sentences
 
-    build = DEFAULT_SENTENCES * (figures["render"] * per_sentence + args.index_seconds) / 2
+    sentences = default_sentences(args.lang)
+    build = sentences * (figures["render"] * per_sentence + args.index_seconds) / 2
     print(f"demo speaker, render a recording: {figures['render'] * 1000:.2f} CPU ms a frame; "
           f"floor {figures['encode'] * 1000:.2f} ms (x264 of the same frames alone); ratio "
           f"{figures['render'] / figures['encode']:.2f} ({figures['sentences']} sentences, "
           f"{figures['frames']} frames, {figures['render'] * per_sentence:.2f} CPU s a "
           f"sentence, load {os.getloadavg()[0]:.1f})")
     print(f"demo corpus build on two cores at this CPU speed, estimated: {build:.0f} s "
-          f"({DEFAULT_SENTENCES} sentences x (render + {args.index_seconds:g} s indexing) / 2);"
+          f"({sentences} sentences x (render + {args.index_seconds:g} s indexing) / 2);"
           " target ≤ 60 s")
     return 0
 

@@ -8,7 +8,7 @@ cache directory and reused afterwards:
   the corpus is ``demo-LANG/`` there, its recordings ``demo-LANG.recordings/``, and
   ``demo-LANG.json`` says which unitsel version built it with which settings;
 - ``$UNITSEL_DEMO_SENTENCES`` sets how many sentences it records (default
-  :data:`corpus_tools.demo_corpus.DEFAULT_SENTENCES`; fewer build faster and cover less);
+  :func:`corpus_tools.demo_corpus.default_sentences`; fewer build faster and cover less);
 - it is rebuilt when unitsel's version or the demo speaker's
   (:data:`corpus_tools.demo_corpus.SPEAKER_VERSION`) changes, when the settings differ, with
   ``--rebuild``, and when the cached corpus does not open or its arrays do not match its index
@@ -24,9 +24,9 @@ import sys
 from pathlib import Path
 
 from corpus_tools.demo_corpus import (
-    DEFAULT_SENTENCES,
     SPEAKER_VERSION,
     build_demo_corpus,
+    default_sentences,
     speech_available,
 )
 from unitsel import __version__
@@ -52,7 +52,7 @@ def demo_workers() -> int:
 
 
 def _settings(language: str) -> dict:
-    sentences = os.environ.get("UNITSEL_DEMO_SENTENCES") or DEFAULT_SENTENCES
+    sentences = os.environ.get("UNITSEL_DEMO_SENTENCES") or default_sentences(language)
     try:
         sentences = int(sentences)
     except ValueError:

@@ -61,9 +61,12 @@ from unitsel.text.utterance import Utterance
 if TYPE_CHECKING:
     from corpus_tools.build import BuildResult
 
-#: Sentences in a demo corpus by default: ~3 minutes of speech, built in under a minute on a
-#: 2-core machine (see the report in the README).
-DEFAULT_SENTENCES = 60
+#: Sentences in a demo corpus by default, per language: ~3000–3600 frames (2–2.5 minutes of
+#: speech; Mandarin's designed sentences are longer), built in under a minute on a 2-core
+#: machine (README, the first run). 45 Mandarin sentences instead of 60 cover 806 instead of
+#: 1011 (unit, context-class) combinations and articulate the same on the independent meter
+#: (README).
+DEFAULT_SENTENCES = {"zh": 45, "en": 60}
 FPS = 25
 #: x264 constant rate factor of the recordings (visually lossless for this content).
 CRF = 18
@@ -219,10 +222,15 @@ def render_recordings(texts: Sequence[str], folder: Path, language: str, seed: i
     return recordings
 
 
+def default_sentences(language: str) -> int:
+    """How many sentences the demo corpus of ``language`` records by default."""
+    return DEFAULT_SENTENCES[language]
+
+
 def shipped_script(language: str, sentences: int, seed: int) -> list[str] | None:
     """The designed default script shipped with the package (module docstring, Speed), or
     None when the request is not the default one."""
-    if sentences != DEFAULT_SENTENCES or seed != 0:
+    if sentences != DEFAULT_SENTENCES.get(language) or seed != 0:
         return None
     path = SHIPPED_SCRIPTS / f"demo_script_{language}.txt"
     try:
@@ -275,7 +283,7 @@ class DemoCorpusResult:
 def build_demo_corpus(
     output: str | Path,
     language: str = "zh",
-    sentences: int = DEFAULT_SENTENCES,
+    sentences: int | None = None,
     seed: int = 0,
     workers: int = 1,
     speech: bool | None = None,
@@ -290,8 +298,8 @@ def build_demo_corpus(
     output : path
         The corpus directory; recordings go to :func:`recordings_folder` of it.
     language : {"zh", "en"}
-    sentences : int
-        How many sentences the designed script has.
+    sentences : int, optional
+        How many sentences the designed script has; default :func:`default_sentences`.
     seed : int
         Seeds the built-in pool, head motion and blinks.
     workers : int
@@ -310,6 +318,8 @@ def build_demo_corpus(
         language = get_language(language).code
     except ValueError as error:
         raise UnitselError(str(error)) from None
+    if sentences is None:
+        sentences = default_sentences(language)
     if sentences < 1:
         raise UnitselError(f"--sentences must be at least 1, got {sentences}")
     output = Path(output)
@@ -372,6 +382,7 @@ __all__ = [
     "DemoCorpusResult",
     "DemoRecording",
     "build_demo_corpus",
+    "default_sentences",
     "read_ground_truth",
     "recordings_folder",
     "render_job",

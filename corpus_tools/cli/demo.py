@@ -20,8 +20,9 @@ def add_demo_corpus_command(subparsers: argparse._SubParsersAction) -> argparse.
     p.add_argument("-o", "--output", required=True, metavar="CORPUS",
                    help="corpus directory to write")
     p.add_argument("--lang", default="zh", choices=("zh", "en"), help="language (default zh)")
-    p.add_argument("--sentences", type=int, default=DEFAULT_SENTENCES, metavar="N",
-                   help=f"sentences to record (default {DEFAULT_SENTENCES})")
+    defaults = ", ".join(f"{n} for {language}" for language, n in DEFAULT_SENTENCES.items())
+    p.add_argument("--sentences", type=int, default=None, metavar="N",
+                   help=f"sentences to record (default {defaults})")
     p.add_argument("--seed", type=int, default=0, help="seed of the script, head motion and "
                    "blinks (default 0)")
     p.add_argument("--workers", type=int, default=1, metavar="N",

@@ -30,7 +30,7 @@ def add_say_command(subparsers: argparse._SubParsersAction) -> argparse.Argument
         help="the built-in demo speaker says TEXT (the main job)",
         description="Make a video of the built-in demo speaker saying TEXT: spoken by espeak-ng "
         "and lip-synced by unit selection from the demo corpus, which is built into the user "
-        "cache on first use (a few minutes). Example: unitsel say \"" + SAMPLE + "\" -o "
+        "cache on first use (about a minute). Example: unitsel say \"" + SAMPLE + "\" -o "
         "hello.mp4",
     )
     p.add_argument("text", help="what to say (Mandarin by default)")

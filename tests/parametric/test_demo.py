@@ -323,10 +323,10 @@ def test_demo_corpus_refuses_foreign_folders(tmp_path):
 def test_the_shipped_demo_scripts_are_what_the_design_chooses(language):
     from corpus_tools.design import design_script
 
-    shipped = demo_corpus.shipped_script(language, demo_corpus.DEFAULT_SENTENCES, 0)
-    designed = design_script("builtin", demo_corpus.DEFAULT_SENTENCES, language, 0)
+    shipped = demo_corpus.shipped_script(language, demo_corpus.default_sentences(language), 0)
+    designed = design_script("builtin", demo_corpus.default_sentences(language), language, 0)
     assert shipped == designed.sentences, (
         f"regenerate corpus_tools/data/demo_script_{language}.txt with design_script('builtin', "
-        f"{demo_corpus.DEFAULT_SENTENCES}, {language!r}, 0).write(PATH)")
+        f"{demo_corpus.default_sentences(language)}, {language!r}, 0).write(PATH)")
     assert demo_corpus.shipped_script(language, 12, 0) is None
-    assert demo_corpus.shipped_script(language, demo_corpus.DEFAULT_SENTENCES, 1) is None
+    assert demo_corpus.shipped_script(language, demo_corpus.default_sentences(language), 1) is None

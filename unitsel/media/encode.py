@@ -349,7 +349,8 @@ def encode_recording(
     options : dict
         libx264 options, as they are (e.g. ``{"crf": "18", "preset": "veryfast"}``).
     samples : ndarray, shape (N,), optional
-        Mono audio, float in [-1, 1]; encoded as AAC at ``sample_rate`` after the video.
+        Mono audio, float in [-1, 1]; encoded as AAC (:data:`AUDIO_OPTIONS`) at ``sample_rate``
+        after the video.
     sample_rate : int, optional
 
     Returns
@@ -369,6 +370,7 @@ def encode_recording(
         audio = None
         if samples is not None and sample_rate:
             audio = container.add_stream("aac", rate=int(sample_rate), layout="mono")
+            audio.options = dict(AUDIO_OPTIONS)
         for rgb in frames:
             for packet in video.encode(av.VideoFrame.from_ndarray(rgb, format="rgb24")):
                 container.mux(packet)
