@@ -17,6 +17,11 @@ Rows are cumulative, each the one above plus one step:
 6. **+ rendering fixes** — join windows that lean into the softer unit
    (:func:`unitsel.render.timewarp.join_windows`): today's defaults.
 
+``--oracle`` adds two rows after them: today's defaults with the guide replaced by the
+sentence's own recording's lip track (the builder's measurements, from a fold corpus that holds
+it; :meth:`unitsel.select.lattice.SelectionLattice.with_guide_track`) at β =
+:data:`ORACLE_BETAS`: what the best possible prediction would give, rendered and re-measured.
+
 The folds and their corpora are :func:`benchmarks.tune_guide.fold_corpora`'s (sentence ``i``
 in fold ``i mod K``, each fold synthesised from a corpus of the others); ``--every N`` takes
 every N-th held-out sentence of each fold. Per sentence the synthesis is rendered, encoded
@@ -26,7 +31,7 @@ standard error over sentences, and each row's paired difference from the row abo
 of the per-sentence differences: the same sentences, so most of the between-sentence spread
 cancels).
 
-    python benchmarks/ablation.py [--folds 5] [--every 6] [-o results/ablation.json]
+    python benchmarks/ablation.py [--folds 5] [--every 6] [--oracle] [-o results/ablation.json]
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ import math
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -46,9 +51,11 @@ ROOT = Path(__file__).resolve().parents[1]
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.tune_guide import GRID, fold_corpora, planned_track  # noqa: E402
+from benchmarks.tune_guide import GRID, fold_corpora, planned_track, real_tracks  # noqa: E402
 
 METER = ROOT.parent / "shared" / "meters" / "lipmeter.py"
+ORACLE_BETAS = (2.0, 50.0)
+"""β of the ``--oracle`` rows (module docstring): the default, and one at which TG decides."""
 
 
 @dataclass(frozen=True)
@@ -134,7 +141,11 @@ METRICS = ("planned_h", "planned_w", "rendered_h", "rendered_w", "meter_h", "met
            "vs_planned_h", "vs_planned_w", "joins")
 
 
-def evaluate(folds: int, every: int, log=print) -> dict:
+def oracle_name(beta: float) -> str:
+    return f"the recording's own track as the guide (β = {beta:g})"
+
+
+def evaluate(folds: int, every: int, log=print, oracle: bool = False) -> dict:
     """Per step, per sentence: the metrics of :data:`METRICS` (module docstring)."""
     from benchmarks.measuring import measure_reference
     from unitsel.alignment import read_alignment
@@ -147,12 +158,17 @@ def evaluate(folds: int, every: int, log=print) -> dict:
     meter = load_meter()
     names = sorted(p.stem for p in (GRID / "align").glob("*.align"))
     paths = fold_corpora(names, folds)
-    table: dict[str, dict[str, list[float]]] = {s.name: {m: [] for m in METRICS} for s in steps()}
+    rows = [s.name for s in steps()] + ([oracle_name(b) for b in ORACLE_BETAS] if oracle else [])
+    table: dict[str, dict[str, list[float]]] = {name: {m: [] for m in METRICS} for name in rows}
     scratch = tempfile.TemporaryDirectory(prefix="unitsel-ablation-")
     work = Path(scratch.name)
     clock = time.perf_counter()
     for k, path in enumerate(paths):
         held = [n for i, n in enumerate(names) if i % folds == k][::every]
+        truth = {}
+        if oracle:
+            with Corpus.open(paths[(k + 1) % folds]) as other:
+                truth = real_tracks(other, set(held))
         with Corpus.open(path) as corpus:
             fps = float(corpus.recordings[0].fps)
             measured = MeasuredLips(corpus)
@@ -164,18 +180,24 @@ def evaluate(folds: int, every: int, log=print) -> dict:
                 n = output_frame_count(utt.end, fps)
                 real = measure_reference(video).lips
                 real_meter = meter.lip_tracks(video) if meter else None
-                for step in steps():
+                runs = [(step.name, step, None) for step in steps()]
+                if oracle:
+                    runs += [(oracle_name(b), replace(runs[-1][1], beta=b), truth[name])
+                             for b in ORACLE_BETAS]
+                for row_name, step, own_track in runs:
                     searched = corpus if step.normalised else measured
                     lattice = build_lattice(searched, utt, hardness=hardness[step.shrinkage],
                                             guide_contrast=step.guide_contrast,
                                             guide_duration_scale=step.guide_duration_scale)
+                    if own_track is not None:
+                        lattice = lattice.with_guide_track(*(_frames(t, n) for t in own_track))
                     selection = lattice.select(beta=step.beta)
                     ph, pw = planned_track(corpus, lattice, selection.clips, n, fps)
                     result = synths[step.lean_joins].render(utt, selection)
                     mp4 = work / "rendered.mp4"
                     encode_video(result.frames(), mp4, fps)
                     lips = measure_reference(mp4).lips
-                    row = table[step.name]
+                    row = table[row_name]
                     row["planned_h"].append(pearson(ph, real[:, 1]))
                     row["planned_w"].append(pearson(pw, real[:, 2]))
                     row["rendered_h"].append(pearson(lips[:, 1], real[:, 1]))
@@ -195,6 +217,13 @@ def evaluate(folds: int, every: int, log=print) -> dict:
                 synth.close()
     scratch.cleanup()
     return table
+
+
+def _frames(track: np.ndarray, n: int) -> np.ndarray:
+    """``track`` cut or NaN-padded to ``n`` frames."""
+    out = np.full(n, np.nan)
+    out[:min(n, len(track))] = track[:n]
+    return out
 
 
 def summarise(table: dict) -> dict:
@@ -254,12 +283,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--folds", type=int, default=5)
     parser.add_argument("--every", type=int, default=6,
                         help="use every N-th held-out sentence of each fold")
+    parser.add_argument("--oracle", action="store_true",
+                        help="add rows with the recording's own lip track as the guide")
     parser.add_argument("-o", "--output", default=str(ROOT / "results" / "ablation.json"))
     args = parser.parse_args(argv)
     if not GRID.is_dir():
         print(f"ablation: GRID data not found at {GRID}", file=sys.stderr)
         return 2
-    table = evaluate(args.folds, args.every, log=lambda m: print(m, file=sys.stderr, flush=True))
+    table = evaluate(args.folds, args.every, log=lambda m: print(m, file=sys.stderr, flush=True),
+                     oracle=args.oracle)
     summary = summarise(table)
     n = len(next(iter(table.values()))["joins"])
     text = markdown(summary, n)

@@ -121,3 +121,36 @@ def test_contrast_scales_the_guide_about_its_mean_and_durations_weigh(corpus):
     assert np.nanmax(np.abs(unweighted.height - plain.height)) > 1e-3
     with pytest.raises(ValueError, match="contrast"):
         build_lattice(corpus, utterance, guide_contrast=0.0)
+
+
+def test_a_given_track_replaces_the_guide(corpus):
+    """``with_guide_track`` (the benchmarks' oracle): the guide's own track gives the same TG;
+    a held-out recording's own lips as the guide, followed at a large beta, bring the planned
+    heights closer to that recording than the prediction does."""
+    from corpus_tools.measure import measure_recording
+
+    name = "bgit5s"
+    lattice = build_lattice(corpus, utterance_of(name))
+    own = lattice.guide_track
+    same = lattice.with_guide_track(own.height, own.width)
+    assert np.array_equal(same.lattice.guide, lattice.lattice.guide)
+    real = measure_recording(DATA / "video" / f"{name}.mpg").lips.astype(np.float64)
+    n = len(own.height)
+    height = np.full(n, np.nan)
+    width = np.full(n, np.nan)
+    height[:min(n, len(real))] = real[:n, 1]
+    width[:min(n, len(real))] = real[:n, 2]
+    oracle = lattice.with_guide_track(height, width)
+    assert np.isfinite(oracle.guide_track.height).all()
+    assert not np.array_equal(oracle.lattice.guide, lattice.lattice.guide)
+
+    def mean_tg_to_real(selection) -> float:  # TG of the chosen clips against the recording
+        column = [np.flatnonzero(oracle.unit_ids[oracle.lattice.offsets[k]:
+                                                 oracle.lattice.offsets[k + 1]] == clip)[0]
+                  + oracle.lattice.offsets[k] for k, clip in enumerate(selection.clips)]
+        return float(np.mean(oracle.lattice.guide[column]))
+
+    assert mean_tg_to_real(oracle.select(beta=50.0)) < 0.8 * mean_tg_to_real(
+        lattice.select(beta=50.0))
+    with pytest.raises(ValueError, match="frames"):
+        lattice.with_guide_track(height[:-1], width)

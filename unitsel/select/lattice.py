@@ -334,6 +334,28 @@ class SelectionLattice:
         return restricted.select(alpha=alpha, beta=beta, gamma=gamma,
                                  backoff_weight=backoff_weight)
 
+    def with_guide_track(self, height: np.ndarray, width: np.ndarray) -> SelectionLattice:
+        """This lattice with TG computed against another per-frame track (same output frames
+        as :attr:`guide_track`), e.g. the recording's own lips: the oracle guide of
+        ``benchmarks/ablation.py --oracle``. Frames where the given track is unknown (NaN)
+        keep the guide's prediction."""
+        if self.guide is None or self.guide_track is None:
+            raise ValueError("this lattice has no trajectory guide")
+        own = self.guide_track
+        height = np.asarray(height, dtype=np.float64)
+        width = np.asarray(width, dtype=np.float64)
+        if height.shape != own.height.shape or width.shape != own.width.shape:
+            raise ValueError(f"a track of {height.shape} / {width.shape} frames for a guide of "
+                             f"{own.height.shape}")
+        track = GuideTrack(np.where(np.isfinite(height), height, own.height),
+                           np.where(np.isfinite(width), width, own.width), own.units, own.times)
+        offsets = self.lattice.offsets
+        distances = [self.guide.distances(track, n, unit.start, unit.end,
+                                          self.unit_ids[offsets[n]:offsets[n + 1]])
+                     for n, unit in enumerate(self.utterance.units)]
+        return replace(self, lattice=replace(self.lattice, guide=np.concatenate(distances)),
+                       guide_track=track)
+
     def _restricted_to(self, clips: Sequence[int]) -> dict[str, Any]:
         """The lattice fields of a lattice whose column ``n`` holds only ``clips[n]``."""
         clips = np.asarray(clips, dtype=np.int64).reshape(-1)
