@@ -23,15 +23,14 @@ The table
 
 from __future__ import annotations
 
-import array
 import functools
 import importlib.util
 import mmap
 import struct
-import sys
 from pathlib import Path
 
 from unitsel.files import cached, map_file, package_version, user_cache_dir
+from unitsel.text.sorted_lines import SortedLines, encode_lines
 
 FORMAT = 1
 MAGIC = b"UNITSELPINYIN" + bytes([FORMAT]) + b"\0\0"
@@ -45,16 +44,6 @@ def pypinyin_files() -> list[Path]:
         raise ModuleNotFoundError("the pypinyin package is not installed (pip install pypinyin)")
     folder = Path(next(iter(spec.submodule_search_locations)))
     return [folder / "pinyin_dict.json", folder / "phrases_dict.json"]
-
-
-def _section(lines: list[bytes]) -> bytes:
-    lines = sorted(lines)
-    offsets, position = [], 0
-    for line in lines:
-        offsets.append(position)
-        position += len(line)
-    offsets.append(position)
-    return struct.pack(f"<{len(offsets)}I", *offsets) + b"".join(lines)
 
 
 def encode_table() -> bytes:
@@ -87,43 +76,9 @@ def encode_table() -> bytes:
         lazy = [distinct([style(char, items[0])])[0]
                 for char, items in zip(phrase, listed, strict=False)]
         phrases.append(f"{phrase}\t{' '.join(lazy)}".encode())
-    return (_HEADER.pack(MAGIC, len(chars), len(phrases)) + _section(chars)
-            + _section(phrases))
-
-
-class _Lines:
-    """One sorted section of the table: binary search over its lines."""
-
-    def __init__(self, data: bytes | mmap.mmap, start: int, count: int):
-        text = start + 4 * (count + 1)
-        if len(data) < text:
-            raise ValueError("a truncated pinyin table")
-        offsets = memoryview(data)[start:text].cast("I")
-        if sys.byteorder != "little":  # pragma: no cover - the table is little-endian
-            swapped = array.array("I", offsets.tobytes())
-            swapped.byteswap()
-            offsets = memoryview(swapped)
-        if count == 0 or offsets[0] != 0 or len(data) < text + offsets[count]:
-            raise ValueError("a damaged pinyin table (its offsets do not fit its size)")
-        self._data, self._offsets, self._text, self.count = data, offsets, text, count
-        self.end = text + offsets[count]
-
-    def line(self, index: int) -> bytes:
-        return self._data[self._text + self._offsets[index]:self._text + self._offsets[index + 1]]
-
-    def find(self, key: bytes) -> bytes | None:
-        """The first line at or after ``key`` that begins with it (None when none does)."""
-        lo, hi = 0, self.count
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if self.line(mid) < key:
-                lo = mid + 1
-            else:
-                hi = mid
-        if lo == self.count:
-            return None
-        line = self.line(lo)
-        return line if line.startswith(key) else None
+    n_chars, char_section = encode_lines(chars)
+    n_phrases, phrase_section = encode_lines(phrases)
+    return _HEADER.pack(MAGIC, n_chars, n_phrases) + char_section + phrase_section
 
 
 class ReadingTable:
@@ -135,8 +90,8 @@ class ReadingTable:
         magic, n_chars, n_phrases = _HEADER.unpack_from(data, 0)
         if magic != MAGIC:
             raise ValueError("not a unitsel pinyin table of this format")
-        self._chars = _Lines(data, _HEADER.size, n_chars)
-        self._phrases = _Lines(data, self._chars.end, n_phrases)
+        self._chars = SortedLines(data, _HEADER.size, n_chars, "pinyin table")
+        self._phrases = SortedLines(data, self._chars.end, n_phrases, "pinyin table")
         if self._phrases.end != len(data):
             raise ValueError("a damaged pinyin table (its sections do not fit its size)")
         self._data = data
@@ -144,7 +99,7 @@ class ReadingTable:
     def _char(self, char: str) -> list[str] | None:
         if "\ud800" <= char <= "\udfff":  # a lone surrogate (undecodable input): no reading
             return None
-        line = self._chars.find(char.encode("utf-8") + b"\t")
+        line = self._chars.starting_with(char.encode("utf-8") + b"\t")
         return None if line is None else line.decode("utf-8").split("\t")
 
     @functools.lru_cache(maxsize=4096)  # noqa: B019 - one table per process, kept for its life
@@ -162,7 +117,7 @@ class ReadingTable:
     def _phrase(self, text: str) -> tuple[bool, bool, list[str]]:
         """Whether ``text`` begins a phrase, is one, and its readings if it is."""
         key = text.encode("utf-8")
-        line = self._phrases.find(key)
+        line = self._phrases.starting_with(key)
         if line is None:
             return False, False, []
         if line[len(key):len(key) + 1] == b"\t":

@@ -19,7 +19,6 @@ The table
 
 from __future__ import annotations
 
-import array
 import functools
 import importlib.metadata
 import importlib.util
@@ -27,11 +26,11 @@ import math
 import mmap
 import re
 import struct
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 from unitsel.files import cached, map_file, user_cache_dir
+from unitsel.text.sorted_lines import SortedLines, encode_lines
 
 FORMAT = 1
 MAGIC = b"UNITSELJIEBA" + bytes([FORMAT]) + b"\0\0\0"
@@ -69,15 +68,9 @@ def read_jieba_dict(path: Path) -> tuple[dict[str, int], int]:
 
 def encode_table(words: dict[str, int], total: int) -> bytes:
     """The table's bytes (module docstring)."""
-    lines = sorted(word.encode("utf-8") + b"\t" + str(freq).encode("ascii")
-                   for word, freq in words.items())
-    offsets, position = [], 0
-    for line in lines:
-        offsets.append(position)
-        position += len(line)
-    offsets.append(position)
-    return (_HEADER.pack(MAGIC, len(lines), total) + struct.pack(f"<{len(offsets)}I", *offsets)
-            + b"".join(lines))
+    count, section = encode_lines(word.encode("utf-8") + b"\t" + str(freq).encode("ascii")
+                                  for word, freq in words.items())
+    return _HEADER.pack(MAGIC, count, total) + section
 
 
 class WordTable:
@@ -89,42 +82,22 @@ class WordTable:
         magic, count, total = _HEADER.unpack_from(data, 0)
         if magic != MAGIC:
             raise ValueError("not a unitsel word table of this format")
-        start = _HEADER.size
-        text = start + 4 * (count + 1)
-        if len(data) < text:
-            raise ValueError("a truncated word table")
-        offsets = memoryview(data)[start:text].cast("I")
-        if sys.byteorder != "little":  # pragma: no cover - the table is little-endian
-            swapped = array.array("I", offsets.tobytes())
-            swapped.byteswap()
-            offsets = memoryview(swapped)
-        if count == 0 or offsets[0] != 0 or len(data) != text + offsets[count]:
+        self._lines = SortedLines(data, _HEADER.size, count, "word table")
+        if self._lines.end != len(data):
             raise ValueError("a damaged word table (its offsets do not fit its size)")
-        self._data, self._count, self._offsets, self._text = data, count, offsets, text
+        self._data = data
         self.total = total
         self.log_total = math.log(total)
 
     def __len__(self) -> int:
-        return self._count
-
-    def _line(self, index: int) -> bytes:
-        return self._data[self._text + self._offsets[index]:self._text + self._offsets[index + 1]]
+        return len(self._lines)
 
     def lookup(self, fragment: str) -> int | None:
         """jieba's ``FREQ.get(fragment)``: the word's frequency, 0 for a fragment that only
         begins words, None for one that begins none."""
         key = fragment.encode("utf-8")
-        lo, hi = 0, self._count
-        while lo < hi:  # the first line >= key
-            mid = (lo + hi) // 2
-            if self._line(mid) < key:
-                lo = mid + 1
-            else:
-                hi = mid
-        if lo == self._count:
-            return None
-        line = self._line(lo)
-        if not line.startswith(key):
+        line = self._lines.starting_with(key)
+        if line is None:
             return None
         if line[len(key):len(key) + 1] == b"\t":
             return int(line[len(key) + 1:])
@@ -132,8 +105,8 @@ class WordTable:
 
     def items(self) -> Iterator[tuple[str, int]]:
         """Every word and its frequency, in byte order."""
-        for index in range(self._count):
-            word, _, freq = self._line(index).decode("utf-8").partition("\t")
+        for index in range(len(self._lines)):
+            word, _, freq = self._lines.line(index).decode("utf-8").partition("\t")
             yield word, int(freq)
 
     # --- jieba's cut(HMM=False), step for step ---
