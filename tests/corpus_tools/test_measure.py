@@ -453,6 +453,24 @@ def test_large_frames_are_searched_sparingly_before_the_first_face(models):
     full = searches.count((720, 0))
     assert 1 <= full <= 3 and len(searches) - full >= 10  # the coarse level on every frame
 
+def test_a_grid_sized_face_in_a_720p_frame_is_found_at_full_size(models):
+    """A face of GRID's size (~45 px between the eyes, a ~90 px detector box: the smallest
+    that large frames find, since they skip the upsampled level) in the corner of a 1280x720
+    frame: found on every frame, with the landmarks of the same frames at GRID's size (a
+    different detector box starts the predictor elsewhere: within 3 pixels)."""
+    small = [rgb for _, rgb in video.iter_frames(clip(CLIPS[0]))][:8]
+    canvas = [cv2.copyMakeBorder(rgb, 400, 720 - 288 - 400, 900, 1280 - 360 - 900,
+                                 cv2.BORDER_CONSTANT, value=(90, 90, 90)) for rgb in small]
+    tracker = face.FaceTracker(models)
+    at_grid = [tracker.update(gray).landmarks for gray in face.iter_gray(small)]
+    tracker = face.FaceTracker(models)
+    in_hd = [tracker.update(gray).landmarks for gray in face.iter_gray(canvas)]
+    assert all(marks is not None for marks in in_hd)
+    for a, b in zip(at_grid, in_hd, strict=True):  # dlib's points are whole pixels
+        shift = np.abs(b - (900, 400) - a)
+        assert shift.max() <= 3.0 and shift.mean() < 1.0
+
+
 # --- measure_recording ----------------------------------------------------------------------
 
 
