@@ -48,7 +48,6 @@ import contextlib
 import math
 import os
 import sqlite3
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -263,12 +262,9 @@ def read_recording_alignment(job: RecordingJob, language: str) -> Utterance:
 
 def _overall_progress(total: int, enabled: bool):
     """The build's bar over recordings (position 0, above the per-recording bars)."""
-    if not enabled:
-        return None
-    from tqdm import tqdm
+    from unitsel.progress import progress_bar
 
-    return tqdm(total=total, desc="recordings", unit="rec", position=0, file=sys.stderr,
-                dynamic_ncols=True, disable=None)
+    return progress_bar("recordings", "rec", total, enabled=enabled, position=0)
 
 
 def measure(video: Path, show_progress: bool = False, position: int = 0,

@@ -46,7 +46,6 @@ import csv
 import functools
 import re
 import shutil
-import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -201,12 +200,9 @@ def render_recordings(texts: Sequence[str], folder: Path, language: str, seed: i
     log = log or (lambda message: None)
     jobs = [(text, str(folder / f"demo_{k:03d}"), language, seed * 100003 + k, use_speech,
              seed) for k, text in enumerate(texts)]
-    bar = None
-    if show_progress:
-        from tqdm import tqdm
+    from unitsel.progress import progress_bar
 
-        bar = tqdm(total=len(jobs), desc="demo speaker: rendering", unit="sentence",
-                   file=sys.stderr, dynamic_ncols=True, disable=None)
+    bar = progress_bar("demo speaker: rendering", "sentence", len(jobs), enabled=show_progress)
     done = (pool.map(render_job, *zip(*jobs, strict=True)) if pool is not None
             else (render_job(*job) for job in jobs))
     recordings = []

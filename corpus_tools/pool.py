@@ -85,12 +85,10 @@ def _init_worker(slots: Any, lock: Any, parent: int) -> None:
 
 def progress_bar(name: str, position: int, enabled: bool):
     """A per-recording tqdm bar on stderr (None when progress is off)."""
-    if not enabled:
-        return None
-    from tqdm import tqdm
+    from unitsel.progress import progress_bar
 
-    return tqdm(desc=Path(name).name, unit="frame", position=position, leave=False,
-                file=sys.stderr, dynamic_ncols=True, disable=None)
+    return progress_bar(Path(name).name, "frame", enabled=enabled, position=position,
+                        leave=False)
 
 
 def measure_video(video: str | Path, geometry: PatchGeometry, show_progress: bool = False,

@@ -15,9 +15,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("unitsel", "corpus_tools", "benchmarks")
 
 #: The rooms of unitsel from the bottom up: a room imports only rooms below it (or itself).
-LAYERS = ("errors", "files", "lazy", "text", "alignment", "speech", "media", "face", "export",
-           "corpus", "select", "render", "synthesis", "parametric", "synthesizer", "batch",
-           "studio", "cli")
+LAYERS = ("errors", "files", "lazy", "progress", "text", "alignment", "speech", "media", "face",
+           "export", "corpus", "select", "render", "synthesis", "parametric", "synthesizer",
+           "batch", "studio", "cli")
 MAX_LINES = 700
 
 

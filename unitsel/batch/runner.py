@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import atexit
 import os
-import sys
 import threading
 import time
 import traceback
@@ -327,11 +326,9 @@ def print_progress_bar(total: int, quiet: bool):
     """A tqdm bar over ``total`` jobs on stderr (None when quiet), and its update function."""
     if quiet or total == 0:
         return None, None
-    import tqdm as tqdm_module
+    from unitsel.progress import progress_bar
 
-    tqdm_module.tqdm.monitor_interval = 0  # no monitor thread in a process that forks
-    bar = tqdm_module.tqdm(total=total, unit="job", desc="batch", file=sys.stderr,
-                           dynamic_ncols=True, disable=None)
+    bar = progress_bar("batch", "job", total)
 
     def update(outcome: JobOutcome) -> None:
         bar.set_postfix_str(f"{outcome.name}: {outcome.status}", refresh=False)

@@ -238,12 +238,9 @@ def _alignment_input(synthesizer, args: argparse.Namespace) -> dict:
 
 
 def _progress(total: int, quiet: bool):
-    if quiet:
-        return None
-    from tqdm import tqdm
+    from unitsel.progress import progress_bar
 
-    return tqdm(total=total, unit="frame", desc="rendering", file=sys.stderr,
-                dynamic_ncols=True, disable=None, leave=False)
+    return progress_bar("rendering", "frame", total, enabled=not quiet, leave=False)
 
 
 __all__ = ["BLEND_CHOICES", "MAX_MORPH_FRAMES", "add_search_weights", "add_synth_command",
