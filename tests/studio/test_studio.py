@@ -266,6 +266,28 @@ def test_concurrent_requests_render_one_at_a_time(studio_server):
     assert json.loads(fetch(base + "api/status")[2])["rendering"] is False
 
 
+def test_a_long_session_keeps_only_the_newest_answers(small_grid_corpus, tmp_path,
+                                                       monkeypatch):
+    """Each answer's files live in their own folder; starting a new one removes the folders
+    beyond unitsel.studio.jobs.KEEP_ANSWERS (here 2), oldest first, so the disk does not fill."""
+    from unitsel.studio import jobs
+
+    monkeypatch.setattr(jobs, "KEEP_ANSWERS", 2)
+    studio = jobs.Studio(small_grid_corpus, workdir=tmp_path)
+    try:
+        videos = []
+        for word in ("two", "four", "six"):
+            request = jobs.read_request({"text": f"bin blue at f {word} now", "lang": "en",
+                                         "speech": False}, "en")
+            answer = studio.synthesize(request, lambda path: str(path))
+            videos.append(Path(answer["video"]))
+        assert len([p for p in tmp_path.iterdir() if p.name.startswith("job-")]) == 2
+        assert not videos[0].exists() and videos[1].is_file() and videos[2].is_file()
+    finally:
+        studio.close()
+    assert tmp_path.is_dir()  # a folder the caller gave is theirs
+
+
 def test_the_corpus_summary(studio_server, small_grid_corpus):
     from conftest import SMALL_CORPUS_CLIPS
 

@@ -43,6 +43,10 @@ VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".webm", ".mpg", ".mpeg", ".avi")
 
 #: The subfolder of an answer's folder that holds its uploads.
 UPLOADS = "uploads"
+#: Answers whose files the studio keeps: starting a new one removes the folders of older ones
+#: beyond this many (their video and cue links stop working), so a long session does not fill
+#: the disk.
+KEEP_ANSWERS = 20
 
 _SAFE_NAME = re.compile(r"[^A-Za-z0-9._-]+")
 
@@ -268,6 +272,7 @@ class Studio:
         return answer
 
     def _render(self, request: StudioRequest, url_of: Callable[[Path], str]) -> dict:
+        self._remove_old_answers(KEEP_ANSWERS - 1)
         folder = Path(tempfile.mkdtemp(prefix="job-", dir=self.workdir))
         try:
             return self._render_into(folder, request, url_of)
@@ -278,6 +283,13 @@ class Studio:
         except BaseException:
             shutil.rmtree(folder, ignore_errors=True)
             raise
+
+    def _remove_old_answers(self, keep: int) -> None:
+        """Remove the answer folders but the ``keep`` newest (:data:`KEEP_ANSWERS`)."""
+        folders = sorted((p for p in self.workdir.glob("job-*") if p.is_dir()),
+                         key=lambda p: p.stat().st_mtime_ns)
+        for old in folders[:max(0, len(folders) - keep)]:
+            shutil.rmtree(old, ignore_errors=True)
 
     def _render_into(self, folder: Path, request: StudioRequest,
                      url_of: Callable[[Path], str]) -> dict:
