@@ -101,7 +101,8 @@ def ensure_demo_corpus(language: str = "zh", *, rebuild: bool = False,
     if why is None:
         return corpus_path
     print(f"unitsel say: building the {language} demo corpus in {corpus_path} ({why}); "
-          "this happens once and takes a minute or two (more on a busy machine)", file=sys.stderr)
+          "this happens once and takes about a minute on two cores (more on a busy machine)",
+          file=sys.stderr)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:

@@ -31,7 +31,7 @@ from corpus_tools.cli.demo import add_demo_corpus_command
 from corpus_tools.cli.design import add_design_command
 from unitsel import __version__
 from unitsel.batch.dask import add_engine_arguments
-from unitsel.cli.boundary import run_command
+from unitsel.cli.boundary import CommandParser, run_command
 from unitsel.cli.synth import add_tier_arguments
 from unitsel.errors import UnitselError
 from unitsel.files import write_stdout
@@ -385,7 +385,7 @@ def _run_report(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="corpus-tools",
         description="Build and inspect unitsel corpora: recordings + alignments -> mouth clips.",
     )

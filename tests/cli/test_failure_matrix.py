@@ -190,6 +190,28 @@ def test_units_mistakes(capsys, files, tmp_path, args, needle):
     assert_clear_error(status, err, "unitsel units", needle)
 
 
+@pytest.mark.parametrize("args, command, needle", [
+    (["unitsel", "units", "hello", "--lang", "eng"], "unitsel units", "invalid choice: 'eng'"),
+    (["unitsel", "synth", "x", "--beta", "abc"], "unitsel synth", "invalid float value: 'abc'"),
+    (["unitsel", "units", "x", "--no-such-option"], "unitsel",
+     "unrecognized arguments: --no-such-option"),
+    (["unitsel", "nosuchcommand"], "unitsel", "invalid choice: 'nosuchcommand'"),
+    (["corpus-tools", "build", "folder", "--lang", "xx"], "corpus-tools build",
+     "invalid choice: 'xx'"),
+    (["corpus-tools", "info"], "corpus-tools info",
+     "the following arguments are required: CORPUS"),
+])
+def test_command_line_mistakes_are_one_line(capsys, args, command, needle):
+    """argparse's own errors too (unitsel.cli.boundary.CommandParser): one line naming the
+    option and pointing at --help, no usage block before it, exit status 2."""
+    with pytest.raises(SystemExit) as exit_:
+        run_in_process(capsys, *args)
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and err.count("\n") == 1, err
+    assert err.startswith(f"{command}: error: ") and needle in err, err
+    assert err.rstrip().endswith(f"(see {command} --help)"), err
+
+
 def test_a_huge_alignment_is_refused_before_anything_is_allocated(capsys, files):
     """The limit names the interval (1e12 s) or the TextGrid's xmax (1e9 s)."""
     for name, needle in (("huge.lab", "1e+12 s"), ("xmax.TextGrid", "1e+09 s")):

@@ -33,6 +33,16 @@ EXIT_USER_ERROR = 2
 EXIT_BUG = 1
 REPORT_URL = "the unitsel issue tracker"
 
+class CommandParser(argparse.ArgumentParser):
+    """``argparse`` whose command-line mistakes (an unknown option, a bad value, a missing
+    argument) are one line too, ``PROG COMMAND: error: WHAT (see PROG COMMAND --help)``, exit
+    status 2, instead of the usage block before it; sub-command parsers are of this class."""
+
+    def error(self, message: str):  # argparse's hook; it must not return
+        self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {error_text(message)} "
+                                   f"(see {self.prog} --help)\n")
+
+
 def _silence_stdout() -> None:
     """Point stdout at /dev/null, so the interpreter's last flush of a stdout that failed (full
     disk, closed pipe) does not print a second error at exit."""
@@ -104,4 +114,5 @@ def _stdout_failed(error: OSError) -> bool:
     return False
 
 
-__all__ = ["EXIT_BUG", "EXIT_USER_ERROR", "MAX_LINE", "run_command"]
+__all__ = [
+    "EXIT_BUG", "EXIT_USER_ERROR", "MAX_LINE", "CommandParser", "run_command"]

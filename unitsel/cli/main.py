@@ -16,7 +16,7 @@ from pathlib import Path
 
 from unitsel import __version__
 from unitsel.cli.batch import add_batch_command
-from unitsel.cli.boundary import run_command
+from unitsel.cli.boundary import CommandParser, run_command
 from unitsel.cli.studio import add_studio_command
 from unitsel.cli.synth import add_synth_command, add_tier_arguments, check_tier_arguments
 from unitsel.errors import UnitselError
@@ -210,7 +210,7 @@ def _add_plugin_commands(sub: argparse._SubParsersAction) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="unitsel",
         description="Unit-selection visual speech synthesis: make a recorded speaker say new "
         "sentences.",
