@@ -72,7 +72,8 @@ CRF = 18
 #: Version of the demo speaker's look and motion (photo preparation, mesh, mouth, targets);
 #: raised whenever its recordings change, so that cached demo corpora are rebuilt.
 #: 2: native 512×512 frames, smoothed smile creases, perioral mesh, narrower rounding.
-SPEAKER_VERSION = 2
+#: 3: the mouth corners' shadow is a crease along the lip line, not a round spot.
+SPEAKER_VERSION = 3
 
 #: Where the designed default scripts are shipped (module docstring, Speed).
 SHIPPED_SCRIPTS = Path(__file__).resolve().parent / "data"

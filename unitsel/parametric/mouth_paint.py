@@ -44,9 +44,14 @@ SEAM_CLOSED = 0.03
 LIP_TINT = np.array([178.0, 88.0, 96.0])
 """Lip colour the photo's pale lips are tinted towards (so that lips read as lips)."""
 LIP_TINT_STRENGTH = 0.6
-CORNER_SHADOW = 0.35
+CORNER_SHADOW = 0.25
 CORNER_SHADOW_RADIUS = 0.035
-"""Darkening and Gaussian radius (canonical units) of the shadow in each mouth corner."""
+"""Darkening and length scale r (canonical units) of the shadow in each mouth corner."""
+CORNER_SHADOW_SHAPE = (2.0, 0.5)
+"""The corner shadow's Gaussian widths along the lip line and across it, in r: a crease where
+the lips meet, not a round spot (which read as a dark dot beside the mouth; a newcomer saw it)."""
+CORNER_SHADOW_INSET = 1.0
+"""How far inside the corner (towards the mouth's centre, in r) the shadow is centred."""
 ROUNDED_CORNER_SHADOW = 0.15
 """Extra corner darkening of fully rounded lips (the corners of pursed lips sit deeper)."""
 
@@ -111,10 +116,13 @@ def tint_lips(image: np.ndarray, canonical: np.ndarray, to_image: np.ndarray,
     outer = smooth_closed_curve(apply_transform(to_image, canonical[48:60]))
     inner = smooth_closed_curve(apply_transform(to_image, canonical[60:68]))
     height, width = image.shape[:2]
-    x0 = max(int(np.floor(outer[:, 0].min())) - 3, 0)
-    y0 = max(int(np.floor(outer[:, 1].min())) - 3, 0)
-    x1 = min(int(np.ceil(outer[:, 0].max())) + 4, width)
-    y1 = min(int(np.ceil(outer[:, 1].max())) + 4, height)
+    radius = CORNER_SHADOW_RADIUS * pixels_per_unit(to_image)
+    along, across = (radius * s for s in CORNER_SHADOW_SHAPE)
+    pad = max(3, int(np.ceil(3.0 * along)))  # the corner shadows fit in
+    x0 = max(int(np.floor(outer[:, 0].min())) - pad, 0)
+    y0 = max(int(np.floor(outer[:, 1].min())) - pad, 0)
+    x1 = min(int(np.ceil(outer[:, 0].max())) + pad + 1, width)
+    y1 = min(int(np.ceil(outer[:, 1].max())) + pad + 1, height)
     if x1 <= x0 or y1 <= y0:
         return
     mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
@@ -126,13 +134,18 @@ def tint_lips(image: np.ndarray, canonical: np.ndarray, to_image: np.ndarray,
     gain = LIP_TINT / np.maximum(lip_colour, 1.0)
     roi = image[y0:y1, x0:x1].astype(np.float32)
     roi *= 1.0 + alpha * (gain - 1.0)
-    # the corners of the mouth sit in a little shadow
+    # the corners of the mouth sit in a little shadow: a crease along the lip line
     rows, cols = np.mgrid[y0:y1, x0:x1].astype(np.float32)
-    radius = CORNER_SHADOW_RADIUS * pixels_per_unit(to_image)
     darkening = CORNER_SHADOW + ROUNDED_CORNER_SHADOW * float(np.clip(rounding, 0.0, 1.0))
-    for corner in apply_transform(to_image, canonical[[48, 54]]):
-        d2 = (cols - corner[0]) ** 2 + (rows - corner[1]) ** 2
-        roi *= (1.0 - darkening * np.exp(-0.5 * d2 / radius**2))[..., None]
+    corners = apply_transform(to_image, canonical[[48, 54]])
+    centre = corners.mean(axis=0)
+    for corner in corners:
+        inward = (centre - corner) / max(float(np.linalg.norm(centre - corner)), 1e-9)
+        x, y = corner + CORNER_SHADOW_INSET * radius * inward
+        d_along = (cols - x) * inward[0] + (rows - y) * inward[1]
+        d_across = (rows - y) * inward[0] - (cols - x) * inward[1]
+        shadow = np.exp(-0.5 * ((d_along / along) ** 2 + (d_across / across) ** 2))
+        roi *= (1.0 - darkening * shadow)[..., None]
     image[y0:y1, x0:x1] = np.clip(roi + 0.5, 0, 255).astype(np.uint8)
 
 
