@@ -30,13 +30,14 @@ from corpus_tools.aligner.dtw import PAUSE_REACH, pause_runs, place_pauses
 from corpus_tools.aligner.features import (
     HOP_SECONDS,
     SAMPLE_RATE,
+    WINDOW_SECONDS,
     Audio,
     analysis_samples,
     band_levels,
     mel_energies,
     pause_frames,
 )
-from corpus_tools.aligner.transcript import retime, tidy_bounds
+from corpus_tools.aligner.transcript import MIN_UNIT_SECONDS, retime, tidy_bounds
 from unitsel.text.inventory import SIL
 from unitsel.text.utterance import TimedUnit, Utterance
 
@@ -56,6 +57,21 @@ CODA_DB, CODA_REACH = 5.0, 0.04
 EDGE_GAP_FRAMES = 1
 #: The noise floor of a boundary: the 10th percentile of the frames this far (s) either side.
 EDGE_FLOOR_SECONDS = 1.5
+#: A word after a pause starts at its speech's first sound (:func:`speech_onset`), found on
+#: levels every this many seconds (a quarter of PocketSphinx's frame: a boundary is not tied
+#: to its 10 ms grid)...
+EDGE_HOP_SECONDS = 0.0025
+#: ... where the speech is the first run of ONSET_RUN (s) at least ONSET_SPEECH_DB above the
+#: noise floor, from ONSET_SEARCH (s) before PocketSphinx's start of the word to its end,...
+ONSET_SPEECH_DB, ONSET_RUN, ONSET_SEARCH = 25.0, 0.05, 0.3
+#: ... its first sound the earliest frame at least ONSET_SOUND_DB above the floor reached from
+#: there (a lip smack, a breath, a weak /l/ or /s/) through quieter gaps of at most ONSET_GAP
+#: (s), at most ONSET_SOUND_REACH (s) back; a stop's first sound is its burst, the start of
+#: the speech...
+ONSET_SOUND_DB, ONSET_GAP, ONSET_SOUND_REACH = 10.0, 0.1, 0.3
+#: ... and the word starts this long (s) before it (a stop's closure; the lips move before
+#: they are heard).
+ONSET_LEAD = 0.05
 
 
 def sphinx_available() -> bool:
@@ -88,8 +104,81 @@ def _walk(levels: np.ndarray, t: float, threshold: float, reach: float, step: in
     return moved if (moved - t) * step > 0 else t
 
 
+def _floors(levels: tuple[np.ndarray, np.ndarray], t: float) -> tuple[float, float]:
+    """The noise floors (dB) of the full and high band at ``t``: the 10th percentile of the
+    frames within :data:`EDGE_FLOOR_SECONDS`."""
+    at, reach = round(t / HOP_SECONDS), round(EDGE_FLOOR_SECONDS / HOP_SECONDS)
+    lo, hi = max(0, at - reach), min(len(levels[0]), at + reach)
+    return (float(np.percentile(levels[0][lo:max(hi, lo + 1)], 10)),
+            float(np.percentile(levels[1][lo:max(hi, lo + 1)], 10)))
+
+
+def speech_onset(samples: np.ndarray, levels: tuple[np.ndarray, np.ndarray], start: float,
+                 earliest: float, latest: float, stop: bool) -> float | None:
+    """Where a word after a pause starts, from the audio: :data:`ONSET_LEAD` before the first
+    sound of its speech, on levels every :data:`EDGE_HOP_SECONDS`.
+
+    The speech is the first run of :data:`ONSET_RUN` at least :data:`ONSET_SPEECH_DB` above
+    the noise floor from :data:`ONSET_SEARCH` before ``start``; its first sound, the earliest
+    frame at least :data:`ONSET_SOUND_DB` above the floor reached back from there through
+    gaps of at most :data:`ONSET_GAP`, within :data:`ONSET_SOUND_REACH` (for a ``stop``, the
+    speech's own first frame: its burst). Measured on the 257 GRID clips outside the
+    benchmark's held-out ones: first-word starts within 40 ms of GRID's 43 % (PocketSphinx)
+    and 52 % (the walk of :func:`refine_pause_edges`) -> 84 %; GRID starts a word 40-50 ms
+    before its first sound is heard, over a lip smack that precedes it by up to ~0.25 s.
+
+    Parameters
+    ----------
+    samples : ndarray
+        The audio at :data:`~corpus_tools.aligner.features.SAMPLE_RATE`.
+    levels : (ndarray, ndarray)
+        :func:`~corpus_tools.aligner.features.band_levels` of it (the noise floor).
+    start : float
+        PocketSphinx's start of the word (s).
+    earliest, latest : float
+        The pause's start and the word's end (s): the search stays between them.
+    stop : bool
+        Whether the word starts with a stop (:data:`STOP_ONSETS`).
+
+    Returns
+    -------
+    float or None
+        The start (s), not before ``earliest``; None when no run of speech is found.
+    """
+    hop, rate = EDGE_HOP_SECONDS, SAMPLE_RATE
+    t0 = max(earliest, start - ONSET_SEARCH - ONSET_SOUND_REACH)  # (the walk's reach)
+    half = round(WINDOW_SECONDS * rate) // 2
+    a = max(0, round(t0 * rate) - half)
+    piece = samples[a:round(latest * rate) + half]
+    run = round(ONSET_RUN / hop)
+    if len(piece) < 2 * half + run * round(hop * rate):
+        return None
+    full, high = band_levels(mel_energies(piece, rate, hop), rate)
+    times = (a + np.arange(len(full)) * round(hop * rate)) / rate  # frame centres
+    floor_full, floor_high = _floors(levels, start)
+    above = np.maximum(full - floor_full, high - floor_high)
+    inside = (times >= earliest) & (times <= latest)
+    loud = (above >= ONSET_SPEECH_DB) & inside
+    runs = np.convolve(loud.astype(int), np.ones(run, int), "valid") == run
+    runs &= times[:len(runs)] >= start - ONSET_SEARCH
+    if not runs.any():
+        return None
+    first = last = int(np.argmax(runs))
+    if not stop:
+        gap, reach = round(ONSET_GAP / hop), round(ONSET_SOUND_REACH / hop)
+        for j in range(first - 1, max(-1, first - reach - 1), -1):
+            if not inside[j]:
+                break
+            if above[j] >= ONSET_SOUND_DB:
+                last = j
+            elif last - j > gap:
+                break
+    return max(earliest, float(times[last]) - ONSET_LEAD)
+
+
 def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
-                       levels: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+                       levels: tuple[np.ndarray, np.ndarray],
+                       samples: np.ndarray | None = None) -> np.ndarray:
     """``bounds`` with every boundary between a pause and a word moved onto the audio's edge
     of the speech: PocketSphinx's silence model takes a weak onset (an /l/, an /s/, breathy
     voicing) and the fading end of a word (a nasal, a diphthong) for silence. A word after a
@@ -126,6 +215,14 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
             continue
         above = np.maximum(full[lo:hi] - np.percentile(full[lo:hi], 10),
                            high[lo:hi] - np.percentile(high[lo:hi], 10))
+        if onset and samples is not None:
+            end = max(out[j + 1] for j, u in enumerate(units) if u.word == after.word)
+            moved = speech_onset(samples, levels, out[k], out[k - 1], end,
+                                 after.label in STOP_ONSETS)
+            if moved is not None:  # the pause keeps a pause's length, the phone a unit's
+                out[k] = max(out[k - 1] + SPHINX_MIN_PAUSE,
+                             min(moved, out[k + 1] - MIN_UNIT_SECONDS))
+                continue
         if onset and after.label not in STOP_ONSETS:
             moved = _walk(above, out[k] - lo * HOP_SECONDS, ONSET_DB, ONSET_REACH, -1)
             # a pause with no quiet (what is left of it shorter than a pause): left alone
@@ -255,7 +352,8 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
                 if min(abs(t - min(max(t, a), b)) for t in marked) <= PAUSE_REACH
                 and not any(a < y and x < b for x, y in found)]
         result, bounds = place_pauses(result, bounds, runs)
-    bounds = refine_pause_edges(list(result.units), bounds, band_levels(energies, SAMPLE_RATE))
+    bounds = refine_pause_edges(list(result.units), bounds, band_levels(energies, SAMPLE_RATE),
+                                samples)
     score = float(sum(entry[-1] for entry in entries))
     return retime(result, tidy_bounds(bounds, total), audio.path), score
 
