@@ -43,6 +43,11 @@ from unitsel.text.utterance import TimedUnit, Utterance
 
 #: PocketSphinx's frame step (s).
 SPHINX_HOP_SECONDS = 0.01
+#: Gaussians of each of the en-us model's codebooks (of 128) scored per frame (PocketSphinx's
+#: ``-topn``; its default 4). 8 on the 257 GRID tuning clips: joined into recordings of 29,
+#: 88.2 -> 88.8 % of the word boundaries within 40 ms (one by one the same), for 20 % more
+#: time; 16, 32 and 64 gave no more (88.6-88.7 %) for 1.6-3.5 times the time.
+SPHINX_TOPN = 8
 #: A pause between words shorter than this (s) is given to the next word.
 SPHINX_MIN_PAUSE = 0.05
 #: A word after a pause starts earlier over the frames before it that are at least this far
@@ -254,7 +259,7 @@ def _decode(samples: np.ndarray, words: list[str], dictionary: dict[str, str]):
         path = Path(folder) / "words.dict"
         path.write_text("".join(f"{w} {p}\n" for w, p in dictionary.items()))
         decoder = pocketsphinx.Decoder(samprate=SAMPLE_RATE, dict=str(path), lm=None,
-                                       bestpath=False, loglevel="FATAL")
+                                       bestpath=False, topn=SPHINX_TOPN, loglevel="FATAL")
     pcm = (np.clip(samples, -1.0, 1.0) * 32767).astype("<i2").tobytes()
     decoder.set_align_text(" ".join(words))
     for second_pass in (False, True):
@@ -358,6 +363,8 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
     return retime(result, tidy_bounds(bounds, total), audio.path), score
 
 
-__all__ = ["CODA_DB", "CODA_REACH", "EDGE_FLOOR_SECONDS", "EDGE_GAP_FRAMES", "ONSET_DB",
-           "ONSET_REACH", "SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "STOP_ONSETS",
-           "refine_pause_edges", "sphinx_align", "sphinx_available", "sphinx_score"]
+__all__ = ["CODA_DB", "CODA_REACH", "EDGE_FLOOR_SECONDS", "EDGE_GAP_FRAMES", "EDGE_HOP_SECONDS",
+           "ONSET_DB", "ONSET_GAP", "ONSET_LEAD", "ONSET_REACH", "ONSET_RUN", "ONSET_SEARCH",
+           "ONSET_SOUND_DB", "ONSET_SOUND_REACH", "ONSET_SPEECH_DB", "SPHINX_HOP_SECONDS",
+           "SPHINX_MIN_PAUSE", "SPHINX_TOPN", "STOP_ONSETS", "refine_pause_edges", "speech_onset",
+           "sphinx_align", "sphinx_available", "sphinx_score"]
