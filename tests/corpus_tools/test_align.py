@@ -275,6 +275,39 @@ def test_pause_edges_move_onto_the_speech():
     assert refined[5] - refined[4] >= aligner.SPHINX_MIN_PAUSE, refined
 
 
+def test_a_word_after_a_pause_starts_before_its_first_sound():
+    """speech_onset: ONSET_LEAD before the first sound of the speech (a lip smack 70 ms before
+    it counts, a click 0.26 s before that does not; a stop starts at its burst), never before
+    the pause's start, None without speech; refine_pause_edges uses it given the samples."""
+    from unitsel.text.utterance import Utterance
+
+    rng = np.random.default_rng(0)
+    rate = aligner.SAMPLE_RATE
+    samples = rng.normal(0.0, 1e-4, 2 * rate).astype(np.float32)
+    for t0, t1, amplitude in ((0.45, 0.46, 3e-3), (0.72, 0.73, 1e-3)):  # click, lip smack
+        samples[round(t0 * rate):round(t1 * rate)] += rng.normal(
+            0.0, amplitude, round((t1 - t0) * rate)).astype(np.float32)
+    t = np.arange(round(0.8 * rate), round(1.4 * rate)) / rate
+    samples[round(0.8 * rate):round(1.4 * rate)] += 0.1 * (2 * (150 * t % 1.0) - 1)  # voice
+    levels = aligner.band_levels(aligner.mel_energies(samples), rate)
+    lead, window = aligner.ONSET_LEAD, aligner.WINDOW_SECONDS
+    onset = aligner.speech_onset(samples, levels, 0.95, 0.3, 1.4, stop=False)
+    assert 0.72 - lead - window / 2 - 0.003 <= onset <= 0.72 - lead
+    burst = aligner.speech_onset(samples, levels, 0.95, 0.3, 1.4, stop=True)
+    assert 0.80 - lead - window / 2 - 0.003 <= burst <= 0.80 - lead
+    assert aligner.speech_onset(samples, levels, 0.95, 0.7, 1.4, stop=False) == 0.7
+    assert aligner.speech_onset(samples, levels, 0.3, 0.1, 0.44, stop=False) is None
+
+    def unit(label: str, word: int | None = None):
+        return Utterance.make_unit("en", label, 0.0, 0.0, word=word)
+
+    units = [unit("sil"), unit("L", 0), unit("EY", 0), unit("sil")]
+    bounds = np.array([0.0, 0.95, 1.1, 1.4, 2.0])
+    refined = aligner.refine_pause_edges(units, bounds, levels, samples)
+    assert refined[1] == pytest.approx(onset)
+    np.testing.assert_allclose(refined[[0, 2, 4]], bounds[[0, 2, 4]])
+
+
 def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
     """Ten held-out GRID clips (every 10th in sorted order, README "Results") joined into one
     30 s recording, the transcript without punctuation: the pauses between the sentences are
