@@ -8,7 +8,9 @@ The held-out clips of the documented split (every 10th file in sorted order, REA
 1. one 3 s clip at a time;
 2. 12 clips in one call (the speaker adaptation shared);
 3. one recording of the held-out clips joined (87 s, 29 sentences), transcript with full stops;
-4. the same recording, transcript without punctuation.
+4. the same recording, transcript without punctuation (and, as a diagnosis, the clips joined
+   each padded to whole 10 ms: GRID's times lie on its clips' 10 ms frame grid, which a
+   joined recording's frames miss by 0-10 ms).
 
 Each next to the naive even split (units spread evenly between the start and end of the
 speech) and, from the same run, PocketSphinx alone as a user would run it (its own dictionary,
@@ -139,13 +141,19 @@ def held_out(data: Path) -> list[str]:
     return names[::HELD_OUT_EVERY]
 
 
-def joined(audios: list[Audio], words: list[list]) -> tuple[Audio, list]:
-    """One recording of the clips end to end, and their words on its clock."""
-    shifted, offset = [], 0.0
+def joined(audios: list[Audio], words: list[list], grid: float | None = None
+           ) -> tuple[Audio, list]:
+    """One recording of the clips end to end, and their words on its clock; with ``grid``
+    (s), each clip padded with its own last samples mirrored to a whole number of ``grid``
+    (so that GRID's times, on each clip's 10 ms grid, lie on the recording's)."""
+    shifted, offset, pieces = [], 0.0, []
     for audio, w in zip(audios, words, strict=True):
         shifted += [(s + offset, e + offset, t) for s, e, t in w]
-        offset += audio.duration
-    samples = np.concatenate([a.samples for a in audios])
+        pad = 0 if grid is None else -len(audio.samples) % round(grid * audio.sample_rate)
+        tail = audio.samples[len(audio.samples) - pad:][::-1]
+        pieces.append(np.concatenate([audio.samples, tail]))
+        offset += len(pieces[-1]) / audio.sample_rate
+    samples = np.concatenate(pieces)
     return Audio(samples, audios[0].sample_rate, "joined GRID clips"), shifted
 
 
@@ -211,6 +219,11 @@ def bench_grid(data: Path) -> None:
         row("PocketSphinx alone", word_errors(reference, segments), seconds)
         row("naive even split", word_errors(
             reference, words_of(even_alignment(recording, text, "en", **en))))
+    # the 10 ms grid: GRID's times lie on each clip's, the joined recording's frames are offset
+    # from it; with every clip padded to whole 10 ms they are not (a diagnosis, not a set-up)
+    on_grid, reference = joined(audios, words, grid=0.01)
+    result = align_audio([on_grid], [" ".join(texts)], "en", **en)
+    row("aligner, clips joined on the grid", word_errors(reference, words_of(result[0])))
 
 
 # --- Mandarin ---------------------------------------------------------------------------------

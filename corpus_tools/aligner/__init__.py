@@ -6,9 +6,9 @@ phones, each word given with our front end's pronunciation). It inserts an optio
 between every two words, and on held-out GRID clips it beats the two stages below (85 % of
 the word boundaries within 40 ms against 65 % on one clip, 80 % on 29 clips together), so its
 alignment is kept as it is, but for the boundaries between pauses and words, moved onto the
-edge of the speech in the audio (:func:`refine_pause_edges`); where it finds none, and for
-Mandarin, the two stages run. Every
-recording is first checked to fit its transcript (:func:`check_fits`).
+edge of the speech in the audio (:func:`refine_pause_edges`, :func:`speech_onset`); where it
+finds none, and for Mandarin, the two stages run. Every recording is first checked to fit its
+transcript (:func:`check_fits`).
 
 Two stages. First the transcript is spoken by espeak-ng (:func:`unitsel.speech.espeak.speak`),
 whose units' times are known, and the synthetic and the real speech are matched frame by frame

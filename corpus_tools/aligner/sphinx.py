@@ -8,12 +8,14 @@ times are our units' times (:func:`sphinx_align`). Its pauses between words beco
 units when they last at least :data:`SPHINX_MIN_PAUSE`; shorter ones go to the next word
 (a stop's closure). Every boundary between a pause and a word is then moved onto the edge of
 the speech in the audio (:func:`refine_pause_edges`: its silence model takes weak onsets and
-fading word ends for silence). Where the transcript marks a pause, one of the audio
+fading word ends for silence, and lip smacks for words): a word after a pause starts a fixed
+lead before the first sound of its speech (:func:`speech_onset`, on levels every 2.5 ms).
+Where the transcript marks a pause, one of the audio
 (:func:`~corpus_tools.aligner.features.pause_frames`) that a word swallowed goes to the nearest
 word boundary (:func:`~corpus_tools.aligner.dtw.place_pauses`) first: the marked pause is
 preferred.
 
-Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 85.6 % of the word
+Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 88.5 % of the word
 boundaries within 40 ms each clip alone (84.8 % without the refinement of the pauses' edges;
 PocketSphinx alone, with its own dictionary, 85.1 %), against 66 % for the DTW against
 espeak-ng.
@@ -187,14 +189,17 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
     """``bounds`` with every boundary between a pause and a word moved onto the audio's edge
     of the speech: PocketSphinx's silence model takes a weak onset (an /l/, an /s/, breathy
     voicing) and the fading end of a word (a nasal, a diphthong) for silence. A word after a
-    ``sil`` unit starts earlier over the frames before it more than :data:`ONSET_DB` above the
-    noise floor (not one of :data:`STOP_ONSETS`), a word before one ends later over those more
-    than :data:`CODA_DB` after it, as long as the pause keeps a quiet frame;
-    a frame's level is the louder of its full and high band's above their floor within
-    :data:`EDGE_FLOOR_SECONDS` (the noise of a long recording changes).
+    ``sil`` unit starts at :func:`speech_onset` (given ``samples``; where it finds no speech,
+    and without ``samples``, earlier over the frames before it more than :data:`ONSET_DB`
+    above the noise floor, not for one of :data:`STOP_ONSETS`), a word before one ends later
+    over those more than :data:`CODA_DB` after it, as long as the pause keeps a quiet frame
+    (:data:`SPHINX_MIN_PAUSE` of it); a frame's level is the louder of its full and high
+    band's above their floor within :data:`EDGE_FLOOR_SECONDS` (the noise of a long recording
+    changes).
 
     Measured on the 257 GRID clips outside the benchmark's held-out ones, each aligned alone:
-    first-word starts within 40 ms 43 % -> 51 %, last-word ends 73 % -> 86 %.
+    first-word starts within 40 ms 43 % -> 84 % (51 % by the walk over weak frames),
+    last-word ends 73 % -> 86 %.
 
     Parameters
     ----------
@@ -205,6 +210,8 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
     levels : (ndarray, ndarray)
         :func:`~corpus_tools.aligner.features.band_levels` of the audio (frames every
         :data:`~corpus_tools.aligner.features.HOP_SECONDS`).
+    samples : ndarray, optional
+        The audio itself, for :func:`speech_onset`.
     """
     full, high = levels
     reach = round(EDGE_FLOOR_SECONDS / HOP_SECONDS)
