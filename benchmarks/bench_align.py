@@ -19,8 +19,9 @@ phone alignment with our pronunciations, the boundaries between pauses and words
 the audio, in chunks for a long recording) and with the DTW against espeak-ng as its first
 pass (``first_pass="dtw"``, the aligner without PocketSphinx).
 
-Tuning uses the other clips only (the refinement's thresholds were chosen on the 257 clips
-outside the held-out ones, and on recordings joined from them).
+Tuning uses the other clips only (the refinement's thresholds, the words' onsets and
+PocketSphinx's ``topn`` were chosen on the 257 clips outside the held-out ones, one by one and
+joined into nine recordings of 29).
 
 **Mandarin** initial/final boundaries on the two charsiu utterances, each aligned alone, next to
 the naive split (no PocketSphinx model for Mandarin).
