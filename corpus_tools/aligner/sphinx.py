@@ -216,6 +216,7 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
     full, high = levels
     reach = round(EDGE_FLOOR_SECONDS / HOP_SECONDS)
     out = np.asarray(bounds, float).copy()
+    last_unit = {unit.word: k for k, unit in enumerate(units) if unit.word is not None}
     for k in range(1, len(units)):
         before, after = units[k - 1], units[k]
         onset = before.label == SIL and after.label != SIL
@@ -228,9 +229,8 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
         above = np.maximum(full[lo:hi] - np.percentile(full[lo:hi], 10),
                            high[lo:hi] - np.percentile(high[lo:hi], 10))
         if onset and samples is not None:
-            end = max(out[j + 1] for j, u in enumerate(units) if u.word == after.word)
-            moved = speech_onset(samples, levels, out[k], out[k - 1], end,
-                                 after.label in STOP_ONSETS)
+            moved = speech_onset(samples, levels, out[k], out[k - 1],
+                                 out[last_unit[after.word] + 1], after.label in STOP_ONSETS)
             if moved is not None:  # the pause keeps a pause's length, the phone a unit's
                 out[k] = max(out[k - 1] + SPHINX_MIN_PAUSE,
                              min(moved, out[k + 1] - MIN_UNIT_SECONDS))
