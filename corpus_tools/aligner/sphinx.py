@@ -231,8 +231,9 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
         if onset and samples is not None:
             moved = speech_onset(samples, levels, out[k], out[k - 1],
                                  out[last_unit[after.word] + 1], after.label in STOP_ONSETS)
-            if moved is not None:  # the pause keeps a pause's length, the phone a unit's
-                out[k] = max(out[k - 1] + SPHINX_MIN_PAUSE,
+            if moved is not None:  # the pause keeps a pause's length (or what it had), the
+                # phone a unit's
+                out[k] = max(min(out[k], out[k - 1] + SPHINX_MIN_PAUSE),
                              min(moved, out[k + 1] - MIN_UNIT_SECONDS))
                 continue
         if onset and after.label not in STOP_ONSETS:

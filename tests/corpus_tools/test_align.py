@@ -306,6 +306,11 @@ def test_a_word_after_a_pause_starts_before_its_first_sound():
     refined = aligner.refine_pause_edges(units, bounds, levels, samples)
     assert refined[1] == pytest.approx(onset)
     np.testing.assert_allclose(refined[[0, 2, 4]], bounds[[0, 2, 4]])
+    # speech from the recording's first moment: its start is not pushed later
+    start = np.array([0.0, 0.02, 0.3, 0.6, 2.0])
+    voiced = np.roll(samples, -round(0.78 * rate))
+    assert 0.0 <= aligner.refine_pause_edges(units, start, aligner.band_levels(
+        aligner.mel_energies(voiced), rate), voiced)[1] <= 0.02
 
 
 def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
