@@ -6,9 +6,9 @@ phones, each word given with our front end's pronunciation). It inserts an optio
 between every two words, and on held-out GRID clips it beats the two stages below (85 % of
 the word boundaries within 40 ms against 65 % on one clip, 80 % on 29 clips together), so its
 alignment is kept as it is, but for the boundaries between pauses and words, moved onto the
-edge of the speech in the audio (:func:`refine_pause_edges`); where it finds none, and for
-Mandarin, the two stages run. Every
-recording is first checked to fit its transcript (:func:`check_fits`).
+edge of the speech in the audio (:func:`refine_pause_edges`, :func:`speech_onset`); where it
+finds none, and for Mandarin, the two stages run. Every recording is first checked to fit its
+transcript (:func:`check_fits`).
 
 Two stages. First the transcript is spoken by espeak-ng (:func:`unitsel.speech.espeak.speak`),
 whose units' times are known, and the synthetic and the real speech are matched frame by frame
@@ -162,11 +162,22 @@ from corpus_tools.aligner.sphinx import (
     CODA_REACH,
     EDGE_FLOOR_SECONDS,
     EDGE_GAP_FRAMES,
+    EDGE_HOP_SECONDS,
     ONSET_DB,
+    ONSET_GAP,
+    ONSET_LEAD,
     ONSET_REACH,
+    ONSET_RUN,
+    ONSET_SEARCH,
+    ONSET_SOUND_DB,
+    ONSET_SOUND_REACH,
+    ONSET_SPEECH_DB,
     SPHINX_HOP_SECONDS,
     SPHINX_MIN_PAUSE,
+    SPHINX_TOPN,
+    STOP_ONSETS,
     refine_pause_edges,
+    speech_onset,
     sphinx_align,
     sphinx_available,
 )
@@ -190,6 +201,7 @@ __all__ = [
     "DIAGONAL_WEIGHT",
     "EDGE_FLOOR_SECONDS",
     "EDGE_GAP_FRAMES",
+    "EDGE_HOP_SECONDS",
     "EDGE_MARGIN",
     "FEMALE_PITCH_HZ",
     "FEMALE_VARIANT",
@@ -208,7 +220,14 @@ __all__ = [
     "N_FFT",
     "N_MELS",
     "ONSET_DB",
+    "ONSET_GAP",
+    "ONSET_LEAD",
     "ONSET_REACH",
+    "ONSET_RUN",
+    "ONSET_SEARCH",
+    "ONSET_SOUND_DB",
+    "ONSET_SOUND_REACH",
+    "ONSET_SPEECH_DB",
     "OPTIONAL_PAUSE",
     "PAUSE_REACH",
     "PAUSE_WEIGHT",
@@ -218,7 +237,9 @@ __all__ = [
     "SKIP_MARKED_PAUSE",
     "SPHINX_HOP_SECONDS",
     "SPHINX_MIN_PAUSE",
+    "SPHINX_TOPN",
     "STATES_PER_UNIT",
+    "STOP_ONSETS",
     "VARIANCE_FLOOR",
     "VOICED_RUN",
     "WEAK_SPEECH_DB",
@@ -250,6 +271,7 @@ __all__ = [
     "refine_pause_edges",
     "retime",
     "speaker_pitch",
+    "speech_onset",
     "sphinx_align",
     "sphinx_available",
     "tidy_bounds",

@@ -8,12 +8,14 @@ times are our units' times (:func:`sphinx_align`). Its pauses between words beco
 units when they last at least :data:`SPHINX_MIN_PAUSE`; shorter ones go to the next word
 (a stop's closure). Every boundary between a pause and a word is then moved onto the edge of
 the speech in the audio (:func:`refine_pause_edges`: its silence model takes weak onsets and
-fading word ends for silence). Where the transcript marks a pause, one of the audio
+fading word ends for silence, and lip smacks for words): a word after a pause starts a fixed
+lead before the first sound of its speech (:func:`speech_onset`, on levels every 2.5 ms).
+Where the transcript marks a pause, one of the audio
 (:func:`~corpus_tools.aligner.features.pause_frames`) that a word swallowed goes to the nearest
 word boundary (:func:`~corpus_tools.aligner.dtw.place_pauses`) first: the marked pause is
 preferred.
 
-Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 85.6 % of the word
+Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 88.5 % of the word
 boundaries within 40 ms each clip alone (84.8 % without the refinement of the pauses' edges;
 PocketSphinx alone, with its own dictionary, 85.1 %), against 66 % for the DTW against
 espeak-ng.
@@ -30,18 +32,24 @@ from corpus_tools.aligner.dtw import PAUSE_REACH, pause_runs, place_pauses
 from corpus_tools.aligner.features import (
     HOP_SECONDS,
     SAMPLE_RATE,
+    WINDOW_SECONDS,
     Audio,
     analysis_samples,
     band_levels,
     mel_energies,
     pause_frames,
 )
-from corpus_tools.aligner.transcript import retime, tidy_bounds
+from corpus_tools.aligner.transcript import MIN_UNIT_SECONDS, retime, tidy_bounds
 from unitsel.text.inventory import SIL
 from unitsel.text.utterance import TimedUnit, Utterance
 
 #: PocketSphinx's frame step (s).
 SPHINX_HOP_SECONDS = 0.01
+#: Gaussians of each of the en-us model's codebooks (of 128) scored per frame (PocketSphinx's
+#: ``-topn``; its default 4). 8 on the 257 GRID tuning clips: joined into recordings of 29,
+#: 88.2 -> 88.8 % of the word boundaries within 40 ms (one by one the same), for 20 % more
+#: time; 16, 32 and 64 gave no more (88.6-88.7 %) for 1.6-3.5 times the time.
+SPHINX_TOPN = 8
 #: A pause between words shorter than this (s) is given to the next word.
 SPHINX_MIN_PAUSE = 0.05
 #: A word after a pause starts earlier over the frames before it that are at least this far
@@ -56,6 +64,21 @@ CODA_DB, CODA_REACH = 5.0, 0.04
 EDGE_GAP_FRAMES = 1
 #: The noise floor of a boundary: the 10th percentile of the frames this far (s) either side.
 EDGE_FLOOR_SECONDS = 1.5
+#: A word after a pause starts at its speech's first sound (:func:`speech_onset`), found on
+#: levels every this many seconds (a quarter of PocketSphinx's frame: a boundary is not tied
+#: to its 10 ms grid)...
+EDGE_HOP_SECONDS = 0.0025
+#: ... where the speech is the first run of ONSET_RUN (s) at least ONSET_SPEECH_DB above the
+#: noise floor, from ONSET_SEARCH (s) before PocketSphinx's start of the word to its end,...
+ONSET_SPEECH_DB, ONSET_RUN, ONSET_SEARCH = 25.0, 0.05, 0.3
+#: ... its first sound the earliest frame at least ONSET_SOUND_DB above the floor reached from
+#: there (a lip smack, a breath, a weak /l/ or /s/) through quieter gaps of at most ONSET_GAP
+#: (s), at most ONSET_SOUND_REACH (s) back; a stop's first sound is its burst, the start of
+#: the speech...
+ONSET_SOUND_DB, ONSET_GAP, ONSET_SOUND_REACH = 10.0, 0.1, 0.3
+#: ... and the word starts this long (s) before it (a stop's closure; the lips move before
+#: they are heard).
+ONSET_LEAD = 0.05
 
 
 def sphinx_available() -> bool:
@@ -88,19 +111,95 @@ def _walk(levels: np.ndarray, t: float, threshold: float, reach: float, step: in
     return moved if (moved - t) * step > 0 else t
 
 
+def _floors(levels: tuple[np.ndarray, np.ndarray], t: float) -> tuple[float, float]:
+    """The noise floors (dB) of the full and high band at ``t``: the 10th percentile of the
+    frames within :data:`EDGE_FLOOR_SECONDS`."""
+    at, reach = round(t / HOP_SECONDS), round(EDGE_FLOOR_SECONDS / HOP_SECONDS)
+    lo, hi = max(0, at - reach), min(len(levels[0]), at + reach)
+    return (float(np.percentile(levels[0][lo:max(hi, lo + 1)], 10)),
+            float(np.percentile(levels[1][lo:max(hi, lo + 1)], 10)))
+
+
+def speech_onset(samples: np.ndarray, levels: tuple[np.ndarray, np.ndarray], start: float,
+                 earliest: float, latest: float, stop: bool) -> float | None:
+    """Where a word after a pause starts, from the audio: :data:`ONSET_LEAD` before the first
+    sound of its speech, on levels every :data:`EDGE_HOP_SECONDS`.
+
+    The speech is the first run of :data:`ONSET_RUN` at least :data:`ONSET_SPEECH_DB` above
+    the noise floor from :data:`ONSET_SEARCH` before ``start``; its first sound, the earliest
+    frame at least :data:`ONSET_SOUND_DB` above the floor reached back from there through
+    gaps of at most :data:`ONSET_GAP`, within :data:`ONSET_SOUND_REACH` (for a ``stop``, the
+    speech's own first frame: its burst). Measured on the 257 GRID clips outside the
+    benchmark's held-out ones: first-word starts within 40 ms of GRID's 43 % (PocketSphinx)
+    and 52 % (the walk of :func:`refine_pause_edges`) -> 84 %; GRID starts a word 40-50 ms
+    before its first sound is heard, over a lip smack that precedes it by up to ~0.25 s.
+
+    Parameters
+    ----------
+    samples : ndarray
+        The audio at :data:`~corpus_tools.aligner.features.SAMPLE_RATE`.
+    levels : (ndarray, ndarray)
+        :func:`~corpus_tools.aligner.features.band_levels` of it (the noise floor).
+    start : float
+        PocketSphinx's start of the word (s).
+    earliest, latest : float
+        The pause's start and the word's end (s): the search stays between them.
+    stop : bool
+        Whether the word starts with a stop (:data:`STOP_ONSETS`).
+
+    Returns
+    -------
+    float or None
+        The start (s), not before ``earliest``; None when no run of speech is found.
+    """
+    hop, rate = EDGE_HOP_SECONDS, SAMPLE_RATE
+    t0 = max(earliest, start - ONSET_SEARCH - ONSET_SOUND_REACH)  # (the walk's reach)
+    half = round(WINDOW_SECONDS * rate) // 2
+    a = max(0, round(t0 * rate) - half)
+    piece = samples[a:round(latest * rate) + half]
+    run = round(ONSET_RUN / hop)
+    if len(piece) < 2 * half + run * round(hop * rate):
+        return None
+    full, high = band_levels(mel_energies(piece, rate, hop), rate)
+    times = (a + np.arange(len(full)) * round(hop * rate)) / rate  # frame centres
+    floor_full, floor_high = _floors(levels, start)
+    above = np.maximum(full - floor_full, high - floor_high)
+    inside = (times >= earliest) & (times <= latest)
+    loud = (above >= ONSET_SPEECH_DB) & inside
+    runs = np.convolve(loud.astype(int), np.ones(run, int), "valid") == run
+    runs &= times[:len(runs)] >= start - ONSET_SEARCH
+    if not runs.any():
+        return None
+    first = last = int(np.argmax(runs))
+    if not stop:
+        gap, reach = round(ONSET_GAP / hop), round(ONSET_SOUND_REACH / hop)
+        for j in range(first - 1, max(-1, first - reach - 1), -1):
+            if not inside[j]:
+                break
+            if above[j] >= ONSET_SOUND_DB:
+                last = j
+            elif last - j > gap:
+                break
+    return max(earliest, float(times[last]) - ONSET_LEAD)
+
+
 def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
-                       levels: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+                       levels: tuple[np.ndarray, np.ndarray],
+                       samples: np.ndarray | None = None) -> np.ndarray:
     """``bounds`` with every boundary between a pause and a word moved onto the audio's edge
     of the speech: PocketSphinx's silence model takes a weak onset (an /l/, an /s/, breathy
     voicing) and the fading end of a word (a nasal, a diphthong) for silence. A word after a
-    ``sil`` unit starts earlier over the frames before it more than :data:`ONSET_DB` above the
-    noise floor (not one of :data:`STOP_ONSETS`), a word before one ends later over those more
-    than :data:`CODA_DB` after it, as long as the pause keeps a quiet frame;
-    a frame's level is the louder of its full and high band's above their floor within
-    :data:`EDGE_FLOOR_SECONDS` (the noise of a long recording changes).
+    ``sil`` unit starts at :func:`speech_onset` (given ``samples``; where it finds no speech,
+    and without ``samples``, earlier over the frames before it more than :data:`ONSET_DB`
+    above the noise floor, not for one of :data:`STOP_ONSETS`), a word before one ends later
+    over those more than :data:`CODA_DB` after it, as long as the pause keeps a quiet frame
+    (:data:`SPHINX_MIN_PAUSE` of it); a frame's level is the louder of its full and high
+    band's above their floor within :data:`EDGE_FLOOR_SECONDS` (the noise of a long recording
+    changes).
 
     Measured on the 257 GRID clips outside the benchmark's held-out ones, each aligned alone:
-    first-word starts within 40 ms 43 % -> 51 %, last-word ends 73 % -> 86 %.
+    first-word starts within 40 ms 43 % -> 84 % (51 % by the walk over weak frames),
+    last-word ends 73 % -> 86 %.
 
     Parameters
     ----------
@@ -111,10 +210,13 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
     levels : (ndarray, ndarray)
         :func:`~corpus_tools.aligner.features.band_levels` of the audio (frames every
         :data:`~corpus_tools.aligner.features.HOP_SECONDS`).
+    samples : ndarray, optional
+        The audio itself, for :func:`speech_onset`.
     """
     full, high = levels
     reach = round(EDGE_FLOOR_SECONDS / HOP_SECONDS)
     out = np.asarray(bounds, float).copy()
+    last_unit = {unit.word: k for k, unit in enumerate(units) if unit.word is not None}
     for k in range(1, len(units)):
         before, after = units[k - 1], units[k]
         onset = before.label == SIL and after.label != SIL
@@ -126,6 +228,14 @@ def refine_pause_edges(units: list[TimedUnit], bounds: np.ndarray,
             continue
         above = np.maximum(full[lo:hi] - np.percentile(full[lo:hi], 10),
                            high[lo:hi] - np.percentile(high[lo:hi], 10))
+        if onset and samples is not None:
+            moved = speech_onset(samples, levels, out[k], out[k - 1],
+                                 out[last_unit[after.word] + 1], after.label in STOP_ONSETS)
+            if moved is not None:  # the pause keeps a pause's length (or what it had), the
+                # phone a unit's
+                out[k] = max(min(out[k], out[k - 1] + SPHINX_MIN_PAUSE),
+                             min(moved, out[k + 1] - MIN_UNIT_SECONDS))
+                continue
         if onset and after.label not in STOP_ONSETS:
             moved = _walk(above, out[k] - lo * HOP_SECONDS, ONSET_DB, ONSET_REACH, -1)
             # a pause with no quiet (what is left of it shorter than a pause): left alone
@@ -157,7 +267,7 @@ def _decode(samples: np.ndarray, words: list[str], dictionary: dict[str, str]):
         path = Path(folder) / "words.dict"
         path.write_text("".join(f"{w} {p}\n" for w, p in dictionary.items()))
         decoder = pocketsphinx.Decoder(samprate=SAMPLE_RATE, dict=str(path), lm=None,
-                                       bestpath=False, loglevel="FATAL")
+                                       bestpath=False, topn=SPHINX_TOPN, loglevel="FATAL")
     pcm = (np.clip(samples, -1.0, 1.0) * 32767).astype("<i2").tobytes()
     decoder.set_align_text(" ".join(words))
     for second_pass in (False, True):
@@ -255,11 +365,14 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
                 if min(abs(t - min(max(t, a), b)) for t in marked) <= PAUSE_REACH
                 and not any(a < y and x < b for x, y in found)]
         result, bounds = place_pauses(result, bounds, runs)
-    bounds = refine_pause_edges(list(result.units), bounds, band_levels(energies, SAMPLE_RATE))
+    bounds = refine_pause_edges(list(result.units), bounds, band_levels(energies, SAMPLE_RATE),
+                                samples)
     score = float(sum(entry[-1] for entry in entries))
     return retime(result, tidy_bounds(bounds, total), audio.path), score
 
 
-__all__ = ["CODA_DB", "CODA_REACH", "EDGE_FLOOR_SECONDS", "EDGE_GAP_FRAMES", "ONSET_DB",
-           "ONSET_REACH", "SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "STOP_ONSETS",
-           "refine_pause_edges", "sphinx_align", "sphinx_available", "sphinx_score"]
+__all__ = ["CODA_DB", "CODA_REACH", "EDGE_FLOOR_SECONDS", "EDGE_GAP_FRAMES", "EDGE_HOP_SECONDS",
+           "ONSET_DB", "ONSET_GAP", "ONSET_LEAD", "ONSET_REACH", "ONSET_RUN", "ONSET_SEARCH",
+           "ONSET_SOUND_DB", "ONSET_SOUND_REACH", "ONSET_SPEECH_DB", "SPHINX_HOP_SECONDS",
+           "SPHINX_MIN_PAUSE", "SPHINX_TOPN", "STOP_ONSETS", "refine_pause_edges", "speech_onset",
+           "sphinx_align", "sphinx_available", "sphinx_score"]
