@@ -47,11 +47,16 @@ LIP_TINT_STRENGTH = 0.6
 CORNER_SHADOW = 0.25
 CORNER_SHADOW_RADIUS = 0.035
 """Darkening and length scale r (canonical units) of the shadow in each mouth corner."""
-CORNER_SHADOW_SHAPE = (2.0, 0.5)
+CORNER_SHADOW_SHAPE = (1.8, 0.5)
 """The corner shadow's Gaussian widths along the lip line and across it, in r: a crease where
 the lips meet, not a round spot (which read as a dark dot beside the mouth; a newcomer saw it)."""
-CORNER_SHADOW_INSET = 1.0
-"""How far inside the corner (towards the mouth's centre, in r) the shadow is centred."""
+CORNER_SHADOW_INSET = 0.7
+"""How far inside the corner (towards the mouth's centre, in r) the shadow is centred: close
+enough that dlib still finds the corner where the lips end. Chosen on 5 Mandarin sentences by
+unit selection from the rebuilt 45-sentence demo corpus (the independent articulation meter;
+README, demo speaker articulation): rounded/spread 0.84–0.90 and worst closures ≤ 0.018, as
+with the round spot (0.84–0.88, ≤ 0.038); centred 1 r in, one sentence rounded to only 0.91,
+and 0.4 r in left a bilabial of the test corpus 0.038 above rest."""
 ROUNDED_CORNER_SHADOW = 0.15
 """Extra corner darkening of fully rounded lips (the corners of pursed lips sit deeper)."""
 
