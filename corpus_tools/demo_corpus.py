@@ -69,6 +69,11 @@ DEFAULT_SENTENCES = {"zh": 45, "en": 60}
 FPS = 25
 #: x264 constant rate factor of the recordings (visually lossless for this content).
 CRF = 18
+#: x264 preset of the recordings: ``ultrafast`` encodes a 512×512 frame in 4.3 ms of CPU
+#: against ``veryfast``'s 7.1 ms and decodes in 1.0 against 1.2 ms, at a higher PSNR at the same
+#: CRF (43.0 against 41.0 dB re-encoding a demo recording) for files 4 times the size (~25 MB
+#: for the default corpus): the encode was a third of rendering the demo corpus.
+PRESET = "ultrafast"
 #: Version of the demo speaker's look and motion (photo preparation, mesh, mouth, targets);
 #: raised whenever its recordings change, so that cached demo corpora are rebuilt.
 #: 2: native 512×512 frames, smoothed smile creases, perioral mesh, narrower rounding.
@@ -129,14 +134,14 @@ def timed_units(text: str, language: str, use_speech: bool
 
 def write_video(path: Path, frames: Iterable[np.ndarray], size: tuple[int, int], fps: int = FPS,
                 samples: np.ndarray | None = None, sample_rate: int | None = None) -> int:
-    """Encode RGB frames (streamed) as H.264 mp4 (x264 at :data:`CRF`, preset ``veryfast``),
+    """Encode RGB frames (streamed) as H.264 mp4 (x264 at :data:`CRF` and :data:`PRESET`),
     with AAC audio if given (:func:`unitsel.media.encode.encode_recording`).
 
     Returns the number of frames written.
     """
     from unitsel.media.encode import encode_recording
 
-    return encode_recording(frames, path, size, fps, {"crf": str(CRF), "preset": "veryfast"},
+    return encode_recording(frames, path, size, fps, {"crf": str(CRF), "preset": PRESET},
                             samples, sample_rate)
 
 

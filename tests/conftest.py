@@ -35,8 +35,11 @@ def small_grid_corpus(tmp_path_factory) -> Path:
     return root / "CORPUS"
 
 
-#: The sentences of the small demo corpus shared by the demo-speaker tests.
-DEMO_TEXTS = ("爸爸妈妈去北京。", "我们看看博物馆", "五月的风吹过湖")
+#: The sentences of the small demo corpus shared by the demo-speaker tests. The fourth gives
+#: the articulation test's 慢慢 (m + an) a context of its own: without it that "m" is joined
+#: between two "an" of other sentences and its closure sits at the target's edge (0.039 against
+#: 0.03 once the recordings were encoded ``ultrafast``; it had passed with ``veryfast``).
+DEMO_TEXTS = ("爸爸妈妈去北京。", "我们看看博物馆", "五月的风吹过湖", "慢慢吃面包。")
 
 
 @pytest.fixture(scope="session")

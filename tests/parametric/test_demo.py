@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import DEMO_TEXTS
 
 from corpus_tools import demo_corpus, design
 from corpus_tools.cli.demo import add_demo_corpus_command
@@ -226,7 +227,7 @@ def test_design_command(tmp_path, capsys):
 
 @pytest.mark.data
 def test_demo_corpus_files(demo):
-    assert demo.build.recordings == 3 and not demo.build.failures
+    assert demo.build.recordings == len(DEMO_TEXTS) and not demo.build.failures
     assert (demo.recordings_folder / "script.txt").read_text(encoding="utf-8").splitlines() == [
         r.text for r in demo.recordings]
     from unitsel.alignment import read_alignment
