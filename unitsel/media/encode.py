@@ -64,10 +64,13 @@ from unitsel.media.audio import AUDIO_RATE, AudioFeed, AudioTrack, channel_layou
 
 VIDEO_CODEC = "libx264"
 VIDEO_OPTIONS = {"preset": "veryfast", "crf": "20"}
-THREADED_ENCODE_PIXELS = 640 * 360
-"""Frames smaller than this are encoded on one x264 thread: the renderer's thread fills the
-other core, and on 2 cores a single encoder thread beside it gave ~20 % more frames/s than
-x264's own frame threads (``benchmarks/bench_render.py``)."""
+THREADED_ENCODE_PIXELS = 640 * 480
+"""Frames smaller than this (VGA) are encoded on one x264 thread: the renderer's thread fills
+the other core, and on 2 cores a single encoder thread beside it gave ~20 % more frames/s than
+x264's own frame threads on GRID's 360x288 (``benchmarks/bench_render.py``), and took the
+demo's 512x512 ``unitsel say`` of a 4 s sentence from 1.53 to 1.34 s (whole process, medians
+of 6 alternating runs, 2026-12-17); 1280x720 is faster on x264's threads. Sizes in between
+were not measured."""
 FAST_ANALYSIS_PIXELS = 960 * 540
 """Frames of at least this area (qHD; 720p and 1080p) are encoded with :data:`FAST_ANALYSIS`."""
 FAST_ANALYSIS = "me=dia:subme=1:partitions=i8x8,i4x4"
