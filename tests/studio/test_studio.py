@@ -273,6 +273,8 @@ def test_a_long_session_keeps_only_the_newest_answers(small_grid_corpus, tmp_pat
     from unitsel.studio import jobs
 
     monkeypatch.setattr(jobs, "KEEP_ANSWERS", 2)
+    theirs = tmp_path / "job-of-the-caller"  # not the studio's: never removed
+    theirs.mkdir()
     studio = jobs.Studio(small_grid_corpus, workdir=tmp_path)
     try:
         videos = []
@@ -281,8 +283,9 @@ def test_a_long_session_keeps_only_the_newest_answers(small_grid_corpus, tmp_pat
                                          "speech": False}, "en")
             answer = studio.synthesize(request, lambda path: str(path))
             videos.append(Path(answer["video"]))
-        assert len([p for p in tmp_path.iterdir() if p.name.startswith("job-")]) == 2
+        assert len([p for p in tmp_path.iterdir() if p.name.startswith("job-")]) == 3
         assert not videos[0].exists() and videos[1].is_file() and videos[2].is_file()
+        assert theirs.is_dir()
     finally:
         studio.close()
     assert tmp_path.is_dir()  # a folder the caller gave is theirs

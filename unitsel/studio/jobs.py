@@ -203,6 +203,7 @@ class Studio:
         self._count_lock = threading.Lock()
         self._jobs = 0
         self._closed = False
+        self._answers: list[Path] = []  # the answer folders made here, oldest first
         # read once here, so the requests touch no SQL (clip strips, summaries, real tracks)
         _ = self.corpus.frame_table, self.corpus.raw_lips
 
@@ -274,6 +275,7 @@ class Studio:
     def _render(self, request: StudioRequest, url_of: Callable[[Path], str]) -> dict:
         self._remove_old_answers(KEEP_ANSWERS - 1)
         folder = Path(tempfile.mkdtemp(prefix="job-", dir=self.workdir))
+        self._answers.append(folder)
         try:
             return self._render_into(folder, request, url_of)
         except UnitselError as error:  # name an upload as the user knows it, not our copy
@@ -285,11 +287,11 @@ class Studio:
             raise
 
     def _remove_old_answers(self, keep: int) -> None:
-        """Remove the answer folders but the ``keep`` newest (:data:`KEEP_ANSWERS`)."""
-        folders = sorted((p for p in self.workdir.glob("job-*") if p.is_dir()),
-                         key=lambda p: p.stat().st_mtime_ns)
-        for old in folders[:max(0, len(folders) - keep)]:
-            shutil.rmtree(old, ignore_errors=True)
+        """Remove the answer folders this studio made but the ``keep`` newest
+        (:data:`KEEP_ANSWERS`); nothing else in a caller's ``workdir`` is touched."""
+        self._answers = [folder for folder in self._answers if folder.is_dir()]
+        while len(self._answers) > max(0, keep):
+            shutil.rmtree(self._answers.pop(0), ignore_errors=True)
 
     def _render_into(self, folder: Path, request: StudioRequest,
                      url_of: Callable[[Path], str]) -> dict:
