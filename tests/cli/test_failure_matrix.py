@@ -270,6 +270,16 @@ def test_synth_mistakes_leave_no_output(capsys, files, tmp_path, args, needle):
                        tmp_path / "cues.xyz")
 
 
+def test_synth_names_every_missing_input(capsys, small_grid_corpus, tmp_path):
+    """An alignment and its audio both missing: one message names both files."""
+    status, _, err = run_in_process(capsys, "unitsel", "synth", "--alignment",
+                                    tmp_path / "gone.align", "--audio", tmp_path / "gone.wav",
+                                    "-c", small_grid_corpus, "-o", tmp_path / "out.mp4",
+                                    "--quiet")
+    first = assert_clear_error(status, err, "unitsel synth", "gone.align", tmp_path / "out.mp4")
+    assert "gone.wav" in first, first
+
+
 # --- corpus-tools build: quick refusals ------------------------------------------------------
 
 

@@ -109,6 +109,11 @@ def read_inputs(
         and audio whose length does not match (the message says which).
     """
     check_given(text=text, alignment=alignment, utterance=utterance)
+    missing = [f"{path}: no such {what} file" for path, what in
+               ((alignment, "alignment"), (audio, "audio"))
+               if isinstance(path, (str, Path)) and not Path(path).exists()]
+    if len(missing) > 1:  # both named at once (one alone: its reader's own message)
+        raise UnitselError("; ".join(missing))
     audio_track = open_audio(audio)
     if alignment is not None:
         alignment = read_checked_alignment(alignment, lang)
