@@ -6,9 +6,10 @@ phones, each word given with our front end's pronunciation). It inserts an optio
 between every two words, and on held-out GRID clips it beats the two stages below (85 % of
 the word boundaries within 40 ms against 65 % on one clip, 80 % on 29 clips together), so its
 alignment is kept as it is, but for the boundaries between pauses and words, moved onto the
-edge of the speech in the audio (:func:`refine_pause_edges`, :func:`speech_onset`); where it
-finds none, and for Mandarin, the two stages run. Every recording is first checked to fit its
-transcript (:func:`check_fits`).
+edge of the speech in the audio (:func:`refine_pause_edges`, :func:`speech_onset`), and every
+word boundary then moved by a shift fitted per class of phone pair on GRID's tuning clips
+(:func:`shift_word_boundaries`); where it finds none, and for Mandarin, the two stages run.
+Every recording is first checked to fit its transcript (:func:`check_fits`).
 
 Two stages. First the transcript is spoken by espeak-ng (:func:`unitsel.speech.espeak.speak`),
 whose units' times are known, and the synthetic and the real speech are matched frame by frame
@@ -85,6 +86,8 @@ Modules (every public name is also importable from :mod:`corpus_tools.aligner`):
     Stage 2: :func:`adapt_alignments`.
 :mod:`~corpus_tools.aligner.sphinx`
     English first pass: :func:`sphinx_align`.
+:mod:`~corpus_tools.aligner.calibration`
+    Its word boundaries' shifts per class: :func:`shift_word_boundaries`.
 :mod:`~corpus_tools.aligner.api`
     :func:`align`, :func:`align_many`, :func:`align_audio`, :func:`even_alignment`.
 :mod:`~corpus_tools.cli.align`
@@ -94,6 +97,16 @@ Modules (every public name is also importable from :mod:`corpus_tools.aligner`):
 from __future__ import annotations
 
 from corpus_tools.aligner.api import align, align_audio, align_many, even_alignment
+from corpus_tools.aligner.calibration import (
+    BOUNDARY_SHIFTS,
+    MAX_SHIFT,
+    MIN_GAIN,
+    PHONE_CLASSES,
+    SHIFT_STEP,
+    boundary_class,
+    shift_word_boundaries,
+    word_boundaries,
+)
 from corpus_tools.aligner.dtw import (
     BAND_FRACTION,
     BAND_MIN_FRAMES,
@@ -195,6 +208,7 @@ __all__ = [
     "ADAPT_RADIUS",
     "BAND_FRACTION",
     "BAND_MIN_FRAMES",
+    "BOUNDARY_SHIFTS",
     "COARSE_FACTOR",
     "CODA_DB",
     "CODA_REACH",
@@ -211,9 +225,11 @@ __all__ = [
     "HOP_SECONDS",
     "MAX_DIRECT_CELLS",
     "MAX_LENGTH_RATIO",
+    "MAX_SHIFT",
     "MEL_FLOOR_DB",
     "MEL_HIGH_HZ",
     "MEL_LOW_HZ",
+    "MIN_GAIN",
     "MIN_PAUSE_SECONDS",
     "MIN_UNIT_SECONDS",
     "N_CEPSTRA",
@@ -231,9 +247,11 @@ __all__ = [
     "OPTIONAL_PAUSE",
     "PAUSE_REACH",
     "PAUSE_WEIGHT",
+    "PHONE_CLASSES",
     "PRIOR_FRAMES",
     "RATE_TOLERANCE",
     "SAMPLE_RATE",
+    "SHIFT_STEP",
     "SKIP_MARKED_PAUSE",
     "SPHINX_HOP_SECONDS",
     "SPHINX_MIN_PAUSE",
@@ -253,6 +271,7 @@ __all__ = [
     "alignment_features",
     "analysis_samples",
     "band_levels",
+    "boundary_class",
     "cepstra",
     "check_fits",
     "dtw_align",
@@ -270,6 +289,7 @@ __all__ = [
     "read_transcript",
     "refine_pause_edges",
     "retime",
+    "shift_word_boundaries",
     "speaker_pitch",
     "speech_onset",
     "sphinx_align",
@@ -278,4 +298,5 @@ __all__ = [
     "voice_variant",
     "voiced_span",
     "with_optional_pauses",
+    "word_boundaries",
 ]

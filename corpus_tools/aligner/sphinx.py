@@ -24,10 +24,12 @@ espeak-ng.
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
+from corpus_tools.aligner.calibration import shift_word_boundaries
 from corpus_tools.aligner.dtw import PAUSE_REACH, pause_runs, place_pauses
 from corpus_tools.aligner.features import (
     HOP_SECONDS,
@@ -286,13 +288,17 @@ def _decode(samples: np.ndarray, words: list[str], dictionary: dict[str, str]):
             for word in alignment]
 
 
-def sphinx_align(audio: Audio, template: Utterance) -> Utterance | None:
+def sphinx_align(audio: Audio, template: Utterance,
+                 boundary_shifts: Mapping[tuple[str, str], float] | None = None
+                 ) -> Utterance | None:
     """Align ``template``'s units to ``audio`` with PocketSphinx (:func:`sphinx_score`
     without the score)."""
-    return sphinx_score(audio, template)[0]
+    return sphinx_score(audio, template, boundary_shifts)[0]
 
 
-def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, float]:
+def sphinx_score(audio: Audio, template: Utterance,
+                 boundary_shifts: Mapping[tuple[str, str], float] | None = None
+                 ) -> tuple[Utterance | None, float]:
     """Align ``template``'s units (English, CMU phones) to ``audio`` with PocketSphinx.
 
     Parameters
@@ -300,6 +306,11 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
     audio : Audio
     template : Utterance
         The target units and words of the transcript (their times are replaced).
+    boundary_shifts : mapping, optional
+        The word boundaries' shifts per class, applied last
+        (:func:`~corpus_tools.aligner.calibration.shift_word_boundaries`; default its
+        fitted :data:`~corpus_tools.aligner.calibration.BOUNDARY_SHIFTS`, ``{}`` for
+        PocketSphinx's boundaries as refined).
 
     Returns
     -------
@@ -367,6 +378,7 @@ def sphinx_score(audio: Audio, template: Utterance) -> tuple[Utterance | None, f
         result, bounds = place_pauses(result, bounds, runs)
     bounds = refine_pause_edges(list(result.units), bounds, band_levels(energies, SAMPLE_RATE),
                                 samples)
+    bounds = shift_word_boundaries(result.units, bounds, boundary_shifts)
     score = float(sum(entry[-1] for entry in entries))
     return retime(result, tidy_bounds(bounds, total), audio.path), score
 

@@ -313,6 +313,39 @@ def test_a_word_after_a_pause_starts_before_its_first_sound():
         aligner.mel_energies(voiced), rate), voiced)[1] <= 0.02
 
 
+def test_word_boundaries_move_by_their_class():
+    """shift_word_boundaries moves the boundaries between words and between a word and a
+    pause by their class's shift, leaves those inside words, keeps every unit at least
+    MIN_UNIT_SECONDS and leaves labels outside the English classes (Mandarin) alone; the
+    fitted table holds classes of PHONE_CLASSES and shifts within MAX_SHIFT."""
+    from corpus_tools.aligner import calibration
+    from unitsel.text.utterance import Utterance
+
+    def unit(label: str, word: int | None = None, lang: str = "en"):
+        return Utterance.make_unit(lang, label, 0.0, 0.0, word=word)
+
+    units = [unit("sil"), unit("S", 0), unit("IH", 0), unit("K", 0), unit("S", 0),
+             unit("P", 1), unit("L", 1), unit("IY", 1), unit("Z", 1), unit("sil")]
+    bounds = np.array([0.0, 0.5, 0.6, 0.7, 0.75, 0.85, 0.9, 0.95, 1.1, 1.2, 1.5])
+    assert calibration.word_boundaries(units) == [1, 5, 9]
+    shifts = {("pause", "sibilant"): -0.02, ("sibilant", "voiceless stop"): 0.03,
+              ("sibilant", "pause"): 0.5, ("vowel", "liquid"): 0.01}
+    out = calibration.shift_word_boundaries(units, bounds, shifts)
+    assert out[1] == pytest.approx(0.48) and out[5] == pytest.approx(0.88)
+    assert out[9] == pytest.approx(1.5 - aligner.MIN_UNIT_SECONDS)  # the pause keeps a unit
+    np.testing.assert_allclose(out[[0, 2, 3, 4, 6, 7, 8, 10]], bounds[[0, 2, 3, 4, 6, 7, 8, 10]])
+    np.testing.assert_allclose(calibration.shift_word_boundaries(units, bounds, {}), bounds)
+    mandarin = [unit("sil", lang="zh"), unit("n", 0, "zh"), unit("i", 0, "zh"),
+                unit("h", 1, "zh"), unit("ao", 1, "zh"), unit("sil", lang="zh")]
+    assert calibration.boundary_class("i", "h") is None
+    np.testing.assert_allclose(calibration.shift_word_boundaries(
+        mandarin, bounds[:7], {("pause", "nasal"): 0.02}), bounds[:7])
+    classes = set(calibration.PHONE_CLASSES.values())
+    for (left, right), shift in calibration.BOUNDARY_SHIFTS.items():
+        assert left in classes and right in classes
+        assert abs(shift) <= calibration.MAX_SHIFT + 1e-9
+
+
 def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
     """Ten held-out GRID clips (every 10th in sorted order, README "Results") joined into one
     30 s recording, the transcript without punctuation: the pauses between the sentences are
@@ -329,6 +362,13 @@ def test_pauses_the_transcript_does_not_mark_are_found_in_the_audio():
     assert np.mean(np.abs(errors) <= 0.04 + 1e-6) >= 0.85
     inner_pauses = [u for u in result.units[1:-1] if u.label == "sil" and u.duration > 0.3]
     assert len(inner_pauses) >= len(names) - 1
+    # the word boundaries' shifts, fitted on other clips, bring more of these within 40 ms
+    unshifted = aligner.sphinx_align(joined, target_units(text, "en",
+                                                          letter_names=GRID_LETTER_NAMES),
+                                     boundary_shifts={})
+    before = [x for (start, end), word in zip(truth, unshifted.words, strict=True)
+              for x in (word.start - start, word.end - end)]
+    assert np.mean(np.abs(errors) <= 0.04 + 1e-6) > np.mean(np.abs(before) <= 0.04 + 1e-6)
 
 
 def test_grid_clips_aligned_together_adapt_better():
