@@ -17,11 +17,13 @@ speech) and, from the same run, PocketSphinx alone as a user would run it (its o
 GRID's letter names added, word segments); ours both as it runs by default (PocketSphinx's
 phone alignment with our pronunciations, the boundaries between pauses and words refined on
 the audio, in chunks for a long recording) and with the DTW against espeak-ng as its first
-pass (``first_pass="dtw"``, the aligner without PocketSphinx).
+pass (``first_pass="dtw"``, the aligner without PocketSphinx), and (set-ups 1, 3 and 4) without
+the word boundaries' shifts (``corpus_tools/aligner/calibration.py``).
 
-Tuning uses the other clips only (the refinement's thresholds, the words' onsets and
-PocketSphinx's ``topn`` were chosen on the 257 clips outside the held-out ones, one by one and
-joined into nine recordings of 29).
+Tuning uses the other clips only (the refinement's thresholds, the words' onsets,
+PocketSphinx's ``topn`` and the word boundaries' shifts, ``benchmarks/fit_align_shifts.py``,
+were chosen on the 257 clips outside the held-out ones, one by one and joined into nine
+recordings of 29).
 
 **Mandarin** initial/final boundaries on the two charsiu utterances, each aligned alone, next to
 the naive split (no PocketSphinx model for Mandarin).
@@ -55,8 +57,9 @@ from pathlib import Path
 
 import numpy as np
 
-from corpus_tools.aligner import Audio, align_audio, even_alignment, load_audio, mfcc
+from corpus_tools.aligner import Audio, align_audio, even_alignment, load_audio, mfcc, sphinx_align
 from unitsel.alignment import read_alignment
+from unitsel.speech import target_units
 from unitsel.text.english import GRID_LETTER_NAMES
 from unitsel.text.pinyin import spell
 
@@ -95,6 +98,14 @@ def word_errors(words, timed) -> list[float]:
 
 def words_of(utterance) -> list[tuple[str, float, float]]:
     return [(w.text, w.start, w.end) for w in utterance.words]
+
+
+def unshifted(audio: Audio, text: str):
+    """The default aligner's English path (PocketSphinx, pause edges refined) without the word
+    boundaries' shifts: ``align_audio``'s result before ``shift_word_boundaries``, for a
+    recording shorter than ``LONG_RECORDING_SECONDS`` that PocketSphinx aligns."""
+    return sphinx_align(audio, target_units(text, "en", letter_names=GRID_LETTER_NAMES),
+                        boundary_shifts={})
 
 
 def timed(fn, *args, **kwargs):
@@ -181,6 +192,9 @@ def bench_grid(data: Path) -> None:
             errors += word_errors(w, words_of(result[0]))
             seconds += s
         row(label, errors, seconds)
+    errors = [x for audio, text, w in zip(audios, texts, words, strict=True)
+              for x in word_errors(w, words_of(unshifted(audio, text)))]
+    row("aligner, boundaries unshifted", errors)
     errors, seconds = [], 0.0
     for audio, text, w in zip(audios, texts, words, strict=True):
         segments, s = timed(sphinx.align, audio, text)
@@ -216,6 +230,8 @@ def bench_grid(data: Path) -> None:
             result, seconds = timed(align_audio, [recording], [text], "en",
                                     first_pass=first_pass, **en)
             row(label, word_errors(reference, words_of(result[0])), seconds)
+        row("aligner, boundaries unshifted",
+            word_errors(reference, words_of(unshifted(recording, text))))
         segments, seconds = timed(sphinx.align, recording, " ".join(texts))
         row("PocketSphinx alone", word_errors(reference, segments), seconds)
         row("naive even split", word_errors(
