@@ -3,21 +3,22 @@ phone pair (DESIGN.md §8).
 
 PocketSphinx's en-us model puts some boundaries systematically early or late against GRID's
 alignments: a sibilant before a voiceless stop (*six please*) ends ~30 ms too early, a nasal
-before a vowel too late. Every boundary between two words, and between a word and a pause,
-is moved by :data:`BOUNDARY_SHIFTS` of its class (:func:`boundary_class`: the classes of the
-phones either side, :data:`PHONE_CLASSES`) after the pause edges are refined
-(:func:`shift_word_boundaries`); the boundaries inside words stay (no reference measures
-them).
+before a front vowel (*green at*) ~30 ms too late. Every boundary between two words, and
+between a word and a pause, is moved by :data:`BOUNDARY_SHIFTS` of its class
+(:func:`boundary_class`: the classes of the phones either side, :data:`PHONE_CLASSES`) after
+the pause edges are refined (:func:`shift_word_boundaries`); the boundaries inside words stay
+(no reference measures them).
 
 The table is fitted by ``benchmarks/fit_align_shifts.py`` on the 257 GRID clips outside the
 benchmark's held-out ones (each aligned alone, and joined into nine recordings of about 29):
 for each class, the shift of :data:`SHIFT_STEP` steps within :data:`MAX_SHIFT` that brings
 the most of its boundaries within 40 ms of GRID's, kept only when it brings at least
 :data:`MIN_GAIN` more than no shift (a class with few examples stays at 0). Three-fold
-cross-validation over those clips: 89.9 -> 92.6 % one by one, 88.9 -> 92.2 % joined. It is
-one speaker's and one annotation's (GRID's HTK alignments): the shifts are what PocketSphinx
-and that convention disagree on, and a class that GRID's small vocabulary never shows is not
-shifted.
+cross-validation over those clips: 89.9 -> 92.7 % one by one, 88.9 -> 92.5 % joined; on the 29
+held-out clips (``benchmarks/bench_align.py``) 88.5 -> 91.7 % one by one, 86.5 -> 88.5 %
+joined into one recording. It is one speaker's and one annotation's (GRID's HTK alignments):
+the shifts are what PocketSphinx and that convention disagree on, and a class that GRID's small
+vocabulary never shows is not shifted.
 """
 
 from __future__ import annotations

@@ -13,12 +13,13 @@ lead before the first sound of its speech (:func:`speech_onset`, on levels every
 Where the transcript marks a pause, one of the audio
 (:func:`~corpus_tools.aligner.features.pause_frames`) that a word swallowed goes to the nearest
 word boundary (:func:`~corpus_tools.aligner.dtw.place_pauses`) first: the marked pause is
-preferred.
+preferred. Last, every word boundary moves by the shift of its class of phone pair
+(:func:`~corpus_tools.aligner.calibration.shift_word_boundaries`).
 
-Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 88.5 % of the word
-boundaries within 40 ms each clip alone (84.8 % without the refinement of the pauses' edges;
-PocketSphinx alone, with its own dictionary, 85.1 %), against 66 % for the DTW against
-espeak-ng.
+Measured on 29 held-out GRID clips (``benchmarks/bench_align.py``): 91.7 % of the word
+boundaries within 40 ms each clip alone (88.5 % without the shifts, 84.8 % without the
+refinement of the pauses' edges either; PocketSphinx alone, with its own dictionary, 85.1 %),
+against 67 % for the DTW against espeak-ng.
 """
 
 from __future__ import annotations
