@@ -25,6 +25,10 @@ PocketSphinx's ``topn`` and the word boundaries' shifts, ``benchmarks/fit_align_
 were chosen on the 257 clips outside the held-out ones, one by one and joined into nine
 recordings of 29).
 
+**English synthetic speech**: espeak-ng's speech of 10 sentences at three rates against its own
+unit times, with and without the word boundaries' shifts (fitted on GRID: do they carry to
+another reference?).
+
 **Mandarin** initial/final boundaries on the two charsiu utterances, each aligned alone, next to
 the naive split (no PocketSphinx model for Mandarin).
 
@@ -243,6 +247,48 @@ def bench_grid(data: Path) -> None:
     row("aligner, clips joined on the grid", word_errors(reference, words_of(result[0])))
 
 
+# --- English synthetic speech ----------------------------------------------------------------
+
+ESPEAK_SENTENCES = (
+    "bin blue at f three soon", "place red by z nine again",
+    "the quick brown fox jumps over the lazy dog", "she sells sea shells by the sea shore",
+    "we were away a year ago",
+    "please call stella ask her to bring these things with her from the store",
+    "six spoons of fresh snow peas", "five thick slabs of blue cheese",
+    "a big toy frog for her brother bob", "my mother makes lemon pie on monday")
+ESPEAK_RATES = (0.8, 1.0, 1.2)
+
+
+def bench_espeak() -> None:
+    """The word boundaries' shifts on another reference than GRID's: espeak-ng's speech (0.4 s
+    in, light noise) against its own unit times, PocketSphinx's path with and without them."""
+    from scipy.signal import resample_poly
+
+    from unitsel.speech import speak
+
+    rng = np.random.default_rng(0)
+    errors: dict[str, list[float]] = {"shifted": [], "unshifted": []}
+    for rate in ESPEAK_RATES:
+        for text in ESPEAK_SENTENCES:
+            speech = speak(text, "en", rate=rate)
+            voice = resample_poly(speech.samples, 16000, speech.sample_rate)
+            samples = np.concatenate([np.zeros(6400), voice, np.zeros(4000)])
+            samples += rng.normal(0, 0.002, len(samples))
+            audio = Audio(samples.astype(np.float32), 16000, "espeak-ng speech")
+            truth = speech.utterance.shifted(0.4)
+            template = target_units(text, "en", letter_names=GRID_LETTER_NAMES)
+            for key, shifts in (("shifted", None), ("unshifted", {})):
+                result = sphinx_align(audio, template, boundary_shifts=shifts)
+                if result is not None:
+                    errors[key] += [x for a, b in zip(result.words, truth.words, strict=True)
+                                    for x in (a.start - b.start, a.end - b.end)]
+    print(f"English espeak-ng speech ({len(ESPEAK_SENTENCES)} sentences at rates "
+          f"{', '.join(map(str, ESPEAK_RATES))}) against its own times, word boundaries")
+    for key, e in errors.items():
+        within20 = np.mean(np.abs(e) <= 0.02 + 1e-6) * 100
+        print(f"    {'aligner, ' + key:34s} {summary(e)}, within 20 ms {within20:.1f} %")
+
+
 # --- Mandarin ---------------------------------------------------------------------------------
 
 
@@ -361,6 +407,8 @@ def main(argv: list[str] | None = None) -> int:
                                                      / f"{first}.align"))], "en",
                 letter_names=GRID_LETTER_NAMES, first_pass="dtw")
     bench_grid(args.data)
+    print()
+    bench_espeak()
     print()
     bench_mandarin(args.data)
     print()
