@@ -116,9 +116,9 @@ def fit(boundaries: list[Boundary]) -> dict[tuple[str, str], float]:
 
 
 def scores(boundaries: list[Boundary], table) -> dict[str, float]:
-    """Share within 40 ms per set-up with ``table`` applied."""
+    """Share within 40 ms (%) per set-up present with ``table`` applied."""
     out = {}
-    for setup in ("alone", "joined"):
+    for setup in sorted({b[0] for b in boundaries}):
         e = np.array([err + table.get(cls, 0.0) for s, _, cls, err in boundaries if s == setup])
         out[setup] = float(np.mean(np.abs(e) <= WITHIN + 1e-6)) * 100
     return out
