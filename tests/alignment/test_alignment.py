@@ -363,6 +363,25 @@ def test_pinyin_context_rules():
                      ("n", None), ("v", 3)]
 
 
+@pytest.mark.parametrize("text_format", ["short", "long"])
+def test_a_truncated_textgrid_is_refused_naming_the_tier_and_interval(tmp_path, text_format):
+    """A TextGrid cut short (a partial download or copy) is refused: praatio fills a short
+    file's missing end with one empty interval (silence where there was speech) and fails on a
+    long one with an IndexError."""
+    units = [Utterance.make_unit("zh", label, 0.1 * k, 0.1 * (k + 1))
+             for k, label in enumerate(["sil", "b", "a", "m", "a", "sil"])]
+    whole = tmp_path / "whole.TextGrid"
+    write_textgrid(Utterance("zh", tuple(units)), whole, text_format=text_format)
+    text = whole.read_text(encoding="utf-8")
+    assert len(read_alignment(whole, "zh")) == 6
+    cut = tmp_path / "cut.TextGrid"
+    cut.write_text(text[:int(len(text) * 0.8)], encoding="utf-8")
+    with pytest.raises(AlignmentError, match=r"cut.TextGrid, tier 'phones', interval \d+: "
+                       r"the file ends after \d+ of the tier's 6 intervals: the file is "
+                       "truncated"):
+        read_alignment(cut, "zh")
+
+
 # --- writing TextGrids ------------------------------------------------------------------------
 
 def test_write_textgrid_labels_finals_with_tones(tmp_path):

@@ -227,6 +227,11 @@ def _parse_tiers(path: Path) -> list[dict]:
     if "ooTextFile" not in text[:200] or "TextGrid" not in text[:200]:
         raise AlignmentError("not a Praat TextGrid (the header 'File type = \"ooTextFile\"' / "
                              "'Object class = \"TextGrid\"' is missing)", source)
+    truncated = _truncation(text)
+    if truncated is not None:
+        message, tier, interval = truncated
+        raise AlignmentError(f"{message}: the file is truncated; export it again from Praat "
+                             "(or copy it whole)", source, tier, interval)
     try:
         parsed = textgrid_io.parseTextgridStr(text, includeEmptyIntervals=True)
     except Exception as error:  # praatio raises several types for malformed files
@@ -240,6 +245,73 @@ def _parse_tiers(path: Path) -> list[dict]:
         raise AlignmentError("negative time; times are seconds from the start of the recording",
                              source, tier, interval)
     return parsed["tiers"]
+
+
+_TOKEN_RE = re.compile(r'"(?:[^"]|"")*"|\S+')
+_HEADER_RE = re.compile(r'Object\s+class\s*=\s*"TextGrid"')
+_LONG_TIERS_RE = re.compile(r"^\s*size\s*=\s*(\d+)\s*$")
+_LONG_ITEM_RE = re.compile(r"^\s*item\s*\[\s*\d+\s*\]\s*:")
+_LONG_NAME_RE = re.compile(r'^\s*name\s*=\s*"(.*)"\s*$')
+_LONG_SIZE_RE = re.compile(r"^\s*(intervals|points)\s*:\s*size\s*=\s*(\d+)")
+_LONG_ENTRY_RE = re.compile(r"^\s*(?:text|mark)\s*=")
+
+
+def _truncation(text: str) -> tuple[str, str | None, int | None] | None:
+    """``(message, tier name, first missing interval)`` when a TextGrid ends before the tiers
+    and intervals it declares (praatio fills a short-format file's missing end with one empty
+    interval, and fails on a long-format one with an IndexError), else None."""
+    if "item [" in text or "item[" in text:
+        return _long_truncation(text)
+    header = _HEADER_RE.search(text)
+    tokens = _TOKEN_RE.findall(text[header.end():] if header else text)
+    if len(tokens) < 3 or tokens[2] != "<exists>":
+        return None  # <absent> tiers, or not a layout this check knows
+    try:
+        declared = int(tokens[3])
+    except (IndexError, ValueError):
+        return ("the file ends before its number of tiers", None, None)
+    at = 4
+    for number in range(1, declared + 1):
+        if at + 5 > len(tokens):
+            return (f"the file declares {declared} tiers and ends inside tier {number}", None,
+                    None)
+        kind, name = tokens[at].strip('"'), tokens[at + 1].strip('"')
+        try:
+            size = int(tokens[at + 4])
+        except ValueError:
+            return None  # not the short layout: praatio's own message
+        width = 3 if kind == _INTERVAL_TIER else 2
+        found = min(size, (len(tokens) - at - 5) // width)
+        if found < size:
+            what = "intervals" if width == 3 else "points"
+            return (f"the file ends after {found} of the tier's {size} {what}", name, found + 1)
+        at += 5 + width * size
+    return None
+
+
+def _long_truncation(text: str) -> tuple[str, str | None, int | None] | None:
+    """:func:`_truncation` of a long-format TextGrid (one ``key = value`` a line)."""
+    declared = None
+    tiers: list[list] = []  # [name, declared entries, entries with their text]
+    for line in text.splitlines():
+        if _LONG_ITEM_RE.match(line):
+            tiers.append([None, None, 0])
+        elif not tiers:
+            if declared is None and (m := _LONG_TIERS_RE.match(line)):
+                declared = int(m.group(1))
+        elif tiers[-1][0] is None and (m := _LONG_NAME_RE.match(line)):
+            tiers[-1][0] = m.group(1)
+        elif tiers[-1][1] is None and (m := _LONG_SIZE_RE.match(line)):
+            tiers[-1][1] = (m.group(1), int(m.group(2)))
+        elif _LONG_ENTRY_RE.match(line):
+            tiers[-1][2] += 1
+    for name, size, found in tiers:
+        if size is not None and found < size[1]:
+            return (f"the file ends after {found} of the tier's {size[1]} {size[0]}", name,
+                    found + 1)
+    if declared is not None and len(tiers) < declared:
+        return (f"the file declares {declared} tiers and holds {len(tiers)}", None, None)
+    return None
 
 
 _ITEM_RE = re.compile(r"^\s*item\s*\[(\d+)\]")
