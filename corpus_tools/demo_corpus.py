@@ -78,7 +78,8 @@ PRESET = "ultrafast"
 #: raised whenever its recordings change, so that cached demo corpora are rebuilt.
 #: 2: native 512×512 frames, smoothed smile creases, perioral mesh, narrower rounding.
 #: 3: the mouth corners' shadow is a crease along the lip line, not a round spot.
-SPEAKER_VERSION = 3
+#: 4: no specks on nearly closed lips (squashed mesh triangles take a bounded map).
+SPEAKER_VERSION = 4
 
 #: Where the designed default scripts are shipped (module docstring, Speed).
 SHIPPED_SCRIPTS = Path(__file__).resolve().parent / "data"

@@ -36,10 +36,10 @@ def small_grid_corpus(tmp_path_factory) -> Path:
 
 
 #: The sentences of the small demo corpus shared by the demo-speaker tests. The fourth gives
-#: the articulation test's 慢慢 (m + an) a context of its own: without it that "m" is joined
-#: between two "an" of other sentences and its closure sits at the target's edge (0.039 against
-#: 0.03 once the recordings were encoded ``ultrafast``; it had passed with ``veryfast``).
-DEMO_TEXTS = ("爸爸妈妈去北京。", "我们看看博物馆", "五月的风吹过湖", "慢慢吃面包。")
+#: the articulation test's 慢慢 (m + an) a context of its own and its 怕 a "p" at all: without it
+#: that "m" was joined between two "an" of other sentences, and "p" backed off to an "m", each
+#: at the closure target's edge (0.030-0.039 against 0.03; 0.009 with it).
+DEMO_TEXTS = ("爸爸妈妈去北京。", "我们看看博物馆", "五月的风吹过湖", "慢慢吃面包，不怕。")
 
 
 @pytest.fixture(scope="session")

@@ -34,3 +34,22 @@ def test_lookup_table_and_take_give_the_same_maps(monkeypatch):
             assert np.array_equal(a, b)
         moved = np.abs(fast[0] - np.arange(120)[None]).max()
         assert moved > 0.5  # the maps are not the identity
+
+
+def test_a_squashed_triangle_does_not_sample_the_image_far_away():
+    """Nearly closed lips squash their mesh triangles: with ``least_squares`` such a sliver's
+    map follows its long side instead of magnifying 600-fold across it (pixels the rasteriser
+    gives it on its edges sampled the photo far away: dark specks on the lips)."""
+    source = np.array([[0.0, 0.0], [40.0, 0.0], [20.0, 30.0]])
+    sliver = np.array([[0.0, 0.0], [40.0, 0.0], [20.0, 0.05]])
+    maps, order = mesh.triangle_maps(source, sliver, np.array([[0, 1, 2]]),
+                                     degenerate="least_squares")
+    assert list(order) == [0]
+    for x, y in ((20.0, 1.0), (20.0, -1.0), (10.0, 0.5), (39.0, 0.0)):
+        sx, sy = maps[0] @ [x, y, 1.0]
+        assert -1.0 <= sx <= 41.0 and -1.0 <= sy <= 31.0, (x, y, sx, sy)
+    assert abs((maps[0] @ [10.0, 0.0, 1.0])[0] - 10.0) < 0.5  # along the long side
+    well_shaped = source + [0.0, 1.0]
+    exact, _ = mesh.triangle_maps(source, well_shaped, np.array([[0, 1, 2]]),
+                                  degenerate="least_squares")
+    assert np.allclose(exact[0] @ [20.0, 31.0, 1.0], [20.0, 30.0])  # exact where not squashed

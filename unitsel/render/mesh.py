@@ -18,8 +18,12 @@ Triangles that cover no area (``degenerate``)
     A triangle whose destination collapses to a line (closed lips, a blink) has no affine map.
     ``"skip"`` (the morph): a triangle with ``|det| <= tolerance`` is not drawn, so its pixels
     belong to its neighbours or map to themselves. ``"least_squares"`` (the demo speaker): one
-    with ``|det| < tolerance`` takes the least-squares map and is drawn before the others, so
-    that its neighbours own the pixels they share.
+    with ``|det| < tolerance``, or squashed to less than :data:`SLIVER_AREA_RATIO` of its source
+    area, takes the least-squares map along its long side (its centred vertices' pseudo-inverse
+    without the thin direction, so that it does not magnify across it) and is drawn before the
+    others, so that its neighbours own the pixels they share. (A sliver's exact map magnifies a
+    hundredfold across it: the pixels the rasteriser gives it on its edges then sampled the
+    photo far away, dark and orange specks along nearly closed lips that a newcomer saw.)
 """
 
 from __future__ import annotations
@@ -33,6 +37,12 @@ SUBPIXEL_BITS = 4
 """Fractional bits of the vertex positions given to :func:`cv2.fillConvexPoly`."""
 
 DEGENERATE = ("skip", "least_squares")
+SLIVER_AREA_RATIO = 0.01
+"""With ``degenerate="least_squares"``, a destination triangle under this fraction of its
+source triangle's area counts as flat (module docstring)."""
+SLIVER_RCOND = 0.5
+"""A flat triangle's map keeps the directions of its centred vertices whose singular value is
+at least this fraction of the largest (its long side; both for a tiny, well-shaped one)."""
 LUT_LABELS = 256
 """Meshes of fewer triangles than this label their pixels in 8 bits and look the maps up with
 :func:`cv2.LUT`; larger ones use 32-bit labels and :func:`numpy.take`."""
@@ -83,7 +93,12 @@ def triangle_maps(source: np.ndarray, destination: np.ndarray, triangles: np.nda
     src = source[triangles]
     homogeneous = np.concatenate([dst, np.ones((*dst.shape[:2], 1))], axis=2)  # rows = points
     area = np.abs(np.linalg.det(homogeneous))
-    flat = ~(area > tolerance) if degenerate == "skip" else area < tolerance
+    if degenerate == "skip":
+        flat = ~(area > tolerance)
+    else:
+        source_area = np.abs(np.linalg.det(np.concatenate(
+            [src, np.ones((*src.shape[:2], 1))], axis=2)))
+        flat = (area < tolerance) | (area < SLIVER_AREA_RATIO * source_area)
     maps = np.empty((len(triangles), 2, 3))
     if (~flat).any():
         # solve homogeneous @ X = src for X (3x2): the map is X.T
@@ -92,7 +107,13 @@ def triangle_maps(source: np.ndarray, destination: np.ndarray, triangles: np.nda
         maps[flat] = np.eye(2, 3)
         return maps, np.flatnonzero(~flat)
     if flat.any():
-        maps[flat] = (np.linalg.pinv(homogeneous[flat]) @ src[flat]).transpose(0, 2, 1)
+        dst_centre = dst[flat].mean(axis=1, keepdims=True)
+        src_centre = src[flat].mean(axis=1, keepdims=True)
+        # (dst - dst_centre) @ X = src - src_centre, without the thin direction
+        linear = (np.linalg.pinv(dst[flat] - dst_centre, rcond=SLIVER_RCOND)
+                  @ (src[flat] - src_centre)).transpose(0, 2, 1)  # (F, 2, 2)
+        shift = src_centre[:, 0, :] - np.einsum("fij,fj->fi", linear, dst_centre[:, 0, :])
+        maps[flat] = np.concatenate([linear, shift[:, :, None]], axis=2)
     return maps, np.concatenate([np.flatnonzero(flat), np.flatnonzero(~flat)])
 
 
@@ -184,6 +205,8 @@ def piecewise_affine_warp(image: np.ndarray, source: np.ndarray, destination: np
 
 __all__ = [
     "DEGENERATE",
+    "SLIVER_AREA_RATIO",
+    "SLIVER_RCOND",
     "SUBPIXEL_BITS",
     "piecewise_affine_maps",
     "piecewise_affine_warp",
