@@ -42,6 +42,24 @@ class CommandParser(argparse.ArgumentParser):
         self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {error_text(message)} "
                                    f"(see {self.prog} --help)\n")
 
+    def parse_args(self, args=None, namespace=None):  # type: ignore[override]
+        """argparse's, but an unknown option is blamed on the command it was given to
+        (``unitsel say: error: unrecognized arguments: --outptu``), not on the program."""
+        namespace, extras = self.parse_known_args(args, namespace)
+        if extras:
+            self.command_parser(namespace).error(f"unrecognized arguments: {' '.join(extras)}")
+        return namespace
+
+    def command_parser(self, namespace: argparse.Namespace) -> argparse.ArgumentParser:
+        """The (sub-)command parser that ``namespace`` was parsed by."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                chosen = action.choices.get(getattr(namespace, action.dest, None) or "")
+                if chosen is not None:
+                    return (chosen.command_parser(namespace)
+                            if isinstance(chosen, CommandParser) else chosen)
+        return self
+
 
 def _silence_stdout() -> None:
     """Point stdout at /dev/null, so the interpreter's last flush of a stdout that failed (full
