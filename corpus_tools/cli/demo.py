@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from corpus_tools.demo_cache import MAX_WORKERS, demo_workers
 from corpus_tools.demo_corpus import DEFAULT_SENTENCES, build_demo_corpus
 
 
@@ -25,9 +26,10 @@ def add_demo_corpus_command(subparsers: argparse._SubParsersAction) -> argparse.
                    help=f"sentences to record (default {defaults})")
     p.add_argument("--seed", type=int, default=0, help="seed of the script, head motion and "
                    "blinks (default 0)")
-    p.add_argument("--workers", type=int, default=1, metavar="N",
+    p.add_argument("--workers", type=int, default=demo_workers(), metavar="N",
                    help="processes that render the sentences and measure the recordings "
-                   "(default 1)")
+                   f"(default {demo_workers()}: every CPU, at most {MAX_WORKERS}, as unitsel say "
+                   "builds)")
     p.add_argument("--no-speech", action="store_true",
                    help="time the units with the duration model, no audio")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
