@@ -8,7 +8,7 @@
 MEDIA is a wav (any audio file FFmpeg reads) or a video with an audio track. TRANSCRIPT is a
 text file, or the text itself when no file of that name exists (see
 :mod:`corpus_tools.aligner`). OUT's suffix chooses the format (``.TextGrid``, ``.json``, ``.lab``,
-GRID's ``.align``; any other suffix, or none, gets ``.TextGrid`` added). With several pairs
+GRID's ``.align``; none gets ``.TextGrid`` added, any other is refused). With several pairs
 (recordings of one speaker: they are aligned together and share the speaker adaptation) OUT is
 a folder that receives ``MEDIA-stem.TextGrid`` for each; so does a single pair whose OUT is an
 existing folder.
@@ -80,8 +80,11 @@ def _output_paths(pairs: list[tuple[str, str]], output: Path) -> list[Path]:
                                "alignments would overwrite each other in "
                                f"{output}: align them separately")
         return [output / f"{stem}.TextGrid" for stem in stems]
-    if output.suffix.lower() not in _SUFFIXES:
+    if not output.suffix:
         output = output.with_name(output.name + ".TextGrid")
+    elif output.suffix.lower() not in _SUFFIXES:
+        raise UnitselError(f"{output}: unknown alignment suffix {output.suffix!r}; give one "
+                           f"of .TextGrid, .json, .lab or .align (none: .TextGrid)")
     return [output]
 
 

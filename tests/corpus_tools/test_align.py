@@ -515,6 +515,9 @@ def test_cli_refuses_bad_arguments(synthetic_recording, tmp_path):
         _cli(str(path), "ni3 hao3", "--lang", "zh", "--zed", "-o", str(tmp_path / "x"))
     with pytest.raises(PronunciationError, match="zzyzxq"):
         _cli(str(path), "zzyzxq blue", "--lang", "en", "-o", str(tmp_path / "x.TextGrid"))
+    with pytest.raises(UnitselError, match=r"e\.xyz: unknown alignment suffix '\.xyz'"):
+        _cli(str(path), text, "--lang", "en", "-o", str(tmp_path / "e.xyz"))
+    assert not list(tmp_path.glob("e.xyz*"))
 
 
 def test_registered_command_prints_one_line_and_exits_2(tmp_path, capsys):

@@ -49,7 +49,7 @@ def test_a_squashed_triangle_does_not_sample_the_image_far_away():
         sx, sy = maps[0] @ [x, y, 1.0]
         assert -1.0 <= sx <= 41.0 and -1.0 <= sy <= 31.0, (x, y, sx, sy)
     assert abs((maps[0] @ [10.0, 0.0, 1.0])[0] - 10.0) < 0.5  # along the long side
-    well_shaped = source + [0.0, 1.0]
+    well_shaped = source + np.array([0.0, 1.0])
     exact, _ = mesh.triangle_maps(source, well_shaped, np.array([[0, 1, 2]]),
                                   degenerate="least_squares")
     assert np.allclose(exact[0] @ [20.0, 31.0, 1.0], [20.0, 30.0])  # exact where not squashed
