@@ -90,6 +90,11 @@ def jobs_from_args(inputs: Sequence[str], alignments: Sequence[str]):
     videos = [Path(x) for x in inputs if not Path(x).is_dir()]
     folders = [x for x in inputs if Path(x).is_dir()]
     if len(alignments) != len(videos):
+        absent = [str(v) for v in videos if not v.exists()]
+        if absent and not alignments:
+            raise UnitselError(f"{absent[0]}: no such file or folder (give a FOLDER of "
+                               "recordings and their alignments, or each VIDEO with its "
+                               "--alignment FILE)")
         if folders and alignments:
             raise UnitselError(
                 f"{folders[0]} is a folder, not a VIDEO: --alignment goes with a VIDEO; a "

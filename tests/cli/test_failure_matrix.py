@@ -299,6 +299,8 @@ def test_build_mistakes(capsys, files, tmp_path):
         (("build", f["emptydir"], "--alignment", f["good.lab"], "--lang", "en", "-o", out),
          "emptydir is a folder"),
         (("build", f["zero.mp4"], "--lang", "en", "-o", out), "1 video(s) but 0"),
+        (("build", tmp_path / "nothere", "--lang", "en", "-o", out),
+         "nothere: no such file or folder"),
         (("build", f["zero.mp4"], "--alignment", f["good.lab"], "--lang", "en", "-o", out,
           "--workers", "0"), "--workers"),
         (("build", f["zero.mp4"], "--alignment", f["good.lab"], "--lang", "en", "-o",
