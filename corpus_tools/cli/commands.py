@@ -261,7 +261,7 @@ def describe_corpus(corpus) -> str:
         f"corpus {corpus.path}",
         f"  language {corpus.language}, schema {corpus.schema_version}, unitsel "
         f"{corpus.unitsel_version}, created {corpus.created}",
-        f"  patches {corpus.patch_shape[0]}x{corpus.patch_shape[1]}",
+        f"  patches {corpus.patch_shape[1]} x {corpus.patch_shape[0]} pixels (width x height)",
         f"recordings: {len(corpus.recordings)}",
     ]
     for r in corpus.recordings[:10]:
