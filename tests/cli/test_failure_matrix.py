@@ -285,6 +285,21 @@ def test_synth_names_every_missing_input(capsys, small_grid_corpus, tmp_path):
     assert "gone.wav" in first, first
 
 
+def test_an_unreadable_audio_file_is_named_in_words_not_errno(capsys, small_grid_corpus,
+                                                             tmp_path):
+    """FFmpeg's text without PyAV's errno and repeated file name."""
+    junk = tmp_path / "junk.wav"
+    junk.write_text("not audio\n")
+    status, _, err = run_in_process(capsys, "unitsel", "synth", "--alignment",
+                                    GRID / "align" / "bbaf3s.align", "--audio", junk, "--lang",
+                                    "en", "-c", small_grid_corpus, "-o", tmp_path / "out.mp4",
+                                    "--quiet")
+    first = assert_clear_error(status, err, "unitsel synth", "junk.wav: not a readable audio "
+                               "file (Invalid data found when processing input)",
+                               tmp_path / "out.mp4")
+    assert "Errno" not in first and first.count("junk.wav") == 1, first
+
+
 # --- corpus-tools build: quick refusals ------------------------------------------------------
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from unitsel.errors import UnitselError
-from unitsel.media.log import ffmpeg_log
+from unitsel.media.log import ffmpeg_log, ffmpeg_message
 
 AUDIO_RATE = 48000
 """Sample rate (Hz) of :class:`AudioTrack` chunks: what the encoder writes."""
@@ -35,8 +35,8 @@ _READ_SAMPLES = 4096  # samples per chunk for in-memory audio
 class AudioReadError(UnitselError):
     """FFmpeg could not open or decode a file's audio.
 
-    The message is FFmpeg's own (``str`` of its error, without the file name); callers put it
-    into their own sentence.
+    The message is FFmpeg's own (:func:`unitsel.media.log.ffmpeg_message`: no errno, no file
+    name); callers put it into their own sentence.
 
     Attributes
     ----------
@@ -45,7 +45,7 @@ class AudioReadError(UnitselError):
     """
 
     def __init__(self, error: Exception):
-        super().__init__(str(error))
+        super().__init__(ffmpeg_message(error))
         self.strerror: str | None = getattr(error, "strerror", None)
 
 

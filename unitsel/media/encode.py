@@ -61,6 +61,7 @@ from unitsel.files import (
     temporary_folder,
 )
 from unitsel.media.audio import AUDIO_RATE, AudioFeed, AudioTrack, channel_layout
+from unitsel.media.log import ffmpeg_message
 
 VIDEO_CODEC = "libx264"
 VIDEO_OPTIONS = {"preset": "veryfast", "crf": "20"}
@@ -303,7 +304,8 @@ def encode_video(
         if not streamed:
             os.replace(temporary, target)
     except av.FFmpegError as error:
-        raise UnitselError(f"{path}: writing the video failed ({error})") from None
+        raise UnitselError(f"{path}: writing the video failed ({ffmpeg_message(error)})"
+                           ) from None
     except OSError as error:
         raise UnitselError(f"{path}: writing the video failed ({error.strerror or error})"
                            ) from None

@@ -75,4 +75,14 @@ def ffmpeg_log() -> Iterator[Callable[[], list[LogMessage]]]:
         _LOG.close()
 
 
-__all__ = ["LogMessage", "ffmpeg_log"]
+def ffmpeg_message(error: Exception) -> str:
+    """FFmpeg's description of ``error`` for a user's sentence: its short text (no errno, no
+    file name), with the detail of FFmpeg's log where PyAV kept one."""
+    text = getattr(error, "strerror", None) or str(error)
+    log = getattr(error, "log", None)
+    if log and len(log) > 2 and log[2]:
+        text = f"{text}: {str(log[2]).strip()}"
+    return text
+
+
+__all__ = ["LogMessage", "ffmpeg_log", "ffmpeg_message"]

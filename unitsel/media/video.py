@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from unitsel.errors import UnitselError
-from unitsel.media.log import LogMessage, ffmpeg_log
+from unitsel.media.log import LogMessage, ffmpeg_log, ffmpeg_message
 
 if TYPE_CHECKING:
     import av
@@ -125,18 +125,10 @@ def _open(path: Path) -> av.container.InputContainer:
         return av.open(str(path), mode="r")
     except av.FFmpegError as error:
         raise UnitselError(
-            f"{path}: not a readable video ({_ffmpeg_message(error)}); check that the file is "
+            f"{path}: not a readable video ({ffmpeg_message(error)}); check that the file is "
             "complete, or re-encode it (e.g. ffmpeg -i IN -c:v libx264 OUT.mp4)") from None
     except OSError as error:
         raise UnitselError(f"{path}: cannot be opened ({error.strerror or error})") from None
-
-
-def _ffmpeg_message(error: Exception) -> str:
-    text = getattr(error, "strerror", None) or str(error)
-    log = getattr(error, "log", None)
-    if log and log[2]:
-        text = f"{text}: {log[2].strip()}"
-    return text
 
 
 def _video_stream(container: av.container.InputContainer, path: Path) -> av.video.VideoStream:
@@ -265,7 +257,7 @@ class VideoReader:
         except av.FFmpegError as error:
             raise UnitselError(
                 f"{self.path}: decoding failed after frame {decoded} "
-                f"({_ffmpeg_message(error)}); the file is damaged or truncated") from None
+                f"({ffmpeg_message(error)}); the file is damaged or truncated") from None
 
     def frames(self) -> Iterator[tuple[float, np.ndarray]]:
         """Every frame once: ``(time, rgb)`` as :func:`iter_frames` describes."""
@@ -462,7 +454,7 @@ class VideoFrames:
             return None
         except av.FFmpegError as error:
             raise UnitselError(f"{self.path}: decoding failed near frame {self._next} "
-                               f"({error}); the file is damaged") from None
+                               f"({ffmpeg_message(error)}); the file is damaged") from None
         if self._first_pts is None:
             self._first_pts = frame.pts
         index = self._index_of(frame)
