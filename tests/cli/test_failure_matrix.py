@@ -123,6 +123,7 @@ def files(tmp_path) -> dict[str, Path]:
     put("broken.json", '{"units": [')
     put("words.align", "zero one sil\n")
     put("unknown.xyz", "\x00\x01 nothing anyone knows\n")
+    put("clip.mpg", b"\x00\x00\x01\xba not really a video")
     put("zero.mp4", b"")
     put("text.mp4", "this is not a video\n" * 100)
     (tmp_path / "folder.TextGrid").mkdir()
@@ -167,6 +168,8 @@ UNITS_CASES = [
     (("units", "--alignment", "{broken.json}"), "broken.json"),
     (("units", "--alignment", "{words.align}"), "words.align"),
     (("units", "--alignment", "{unknown.xyz}"), "unknown.xyz"),
+    (("units", "--alignment", "{clip.mpg}"), "clip.mpg: this is a recording (.mpg), not an "
+     "alignment"),
     (("units", "你好", "-o", "{emptydir}"), "emptydir is a folder"),
     (("units", "你好", "-o", "{tmp}/missing/u.txt"), "does not exist"),
     (("units", "你好", "--format", "textgrid", "-o", "{emptydir}"), "emptydir is a folder"),

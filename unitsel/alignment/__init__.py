@@ -37,6 +37,9 @@ FORMATS: tuple[AlignmentFormat, ...] = (TextGridFormat(), HtkLabFormat(), JsonFo
                                         GridAlignFormat())
 
 _SNIFF_BYTES = 4096
+#: Suffixes of recordings, which a user may give as the alignment by mistake.
+MEDIA_SUFFIXES = frozenset({".mpg", ".mpeg", ".mp4", ".m4v", ".mov", ".mkv", ".avi", ".webm",
+                            ".wav", ".mp3", ".flac", ".m4a", ".ogg", ".aac"})
 
 
 def format_names() -> list[str]:
@@ -116,6 +119,10 @@ def read_alignment(path: str | Path, language: str, format: str | None = None, *
             raise AlignmentError(f"cannot read the file: {error.strerror or error}",
                                  source) from None
         fmt = next((f for f in FORMATS if f.sniff(path, head)), None)
+    if fmt is None and path.suffix.lower() in MEDIA_SUFFIXES:
+        raise AlignmentError(f"this is a recording ({path.suffix}), not an alignment: give its "
+                             f"alignment ({_known()}) with --alignment and the recording with "
+                             "--audio (or make one with corpus-tools align)", source)
     if fmt is None:
         raise AlignmentError(f"cannot tell the alignment format from the suffix "
                              f"{path.suffix or '(none)'!r} or the content; known formats: "
@@ -169,6 +176,7 @@ def write_alignment(utterance: Utterance, path: str | Path, format: str | None =
 
 __all__ = [
     "FORMATS",
+    "MEDIA_SUFFIXES",
     "AlignmentFormat",
     "GridAlignFormat",
     "HtkLabFormat",
