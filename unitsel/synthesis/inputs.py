@@ -256,7 +256,8 @@ def check_audio_length(audio: AudioTrack, duration: float, what: str, fit: bool)
         raise UnitselError(
             f"the audio {audio.source} lasts {audio.duration:.2f} s but {what} ends at "
             f"{duration:.2f} s: the audio is {how}; check that they belong together, or "
-            f"{'trim' if longer else 'pad'} it to the video with --fit-audio (fit_audio=True)")
+            f"{'trim' if longer else 'pad'} it to {duration:.2f} s with --fit-audio "
+            "(fit_audio=True)")
     return [f"audio {audio.source} is {how} than the video: "
             f"{'trimmed' if longer else 'padded with silence'} to {duration:.2f} s"]
 
