@@ -42,6 +42,15 @@ def test_read_inputs_refuses_missing_and_conflicting_inputs(tmp_path):
     inputs = read_inputs(text="你好", alignment=None, utterance=None, no_audio=True, **common)
     assert len(inputs.utterance) and inputs.audio is None and not inputs.notes
     assert inputs.n_frames == round(inputs.utterance.end * 25)
+    # an alignment without its audio: a silent video, and a note that says so
+    lab = tmp_path / "a.lab"
+    lab.write_text("0 2000000 sil\n2000000 4000000 a1\n4000000 6000000 sil\n",
+                   encoding="utf-8")
+    silent = read_inputs(text=None, alignment=lab, utterance=None, **common)
+    assert silent.audio is None and silent.notes == [
+        "no audio was given with the alignment (--audio FILE): the video is silent"]
+    assert not read_inputs(text=None, alignment=lab, utterance=None, no_audio=True,
+                           **common).notes
 
 
 def test_parametric_checks_its_inputs_as_unit_selection_does(parametric, tmp_path,

@@ -127,6 +127,8 @@ def read_inputs(
     n_frames = output_frame_count(utterance.end, fps)
     notes = ([] if audio_track is None
              else check_audio_length(audio_track, n_frames / fps, what, fit_audio))
+    if alignment is not None and audio is None and not no_audio:
+        notes.append("no audio was given with the alignment (--audio FILE): the video is silent")
     return SynthesisInputs(utterance, audio_track, n_frames, notes)
 
 
