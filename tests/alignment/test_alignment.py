@@ -375,11 +375,13 @@ def test_a_truncated_textgrid_is_refused_naming_the_tier_and_interval(tmp_path, 
     text = whole.read_text(encoding="utf-8")
     assert len(read_alignment(whole, "zh")) == 6
     cut = tmp_path / "cut.TextGrid"
-    cut.write_text(text[:int(len(text) * 0.8)], encoding="utf-8")
-    with pytest.raises(AlignmentError, match=r"cut.TextGrid, tier 'phones', interval \d+: "
-                       r"the file ends after \d+ of the tier's 6 intervals: the file is "
-                       "truncated"):
-        read_alignment(cut, "zh")
+    inside_last_label = text.rindex('"sil"') + 3  # the file ends in '"si'
+    for end in (int(len(text) * 0.8), inside_last_label):
+        cut.write_text(text[:end], encoding="utf-8")
+        with pytest.raises(AlignmentError, match=r"cut.TextGrid, tier 'phones', interval \d+: "
+                           r"the file ends after \d+ of the tier's 6 intervals: the file is "
+                           "truncated"):
+            read_alignment(cut, "zh")
 
 
 # --- writing TextGrids ------------------------------------------------------------------------

@@ -230,8 +230,8 @@ def _parse_tiers(path: Path) -> list[dict]:
     truncated = _truncation(text)
     if truncated is not None:
         message, tier, interval = truncated
-        raise AlignmentError(f"{message}: the file is truncated; export it again from Praat "
-                             "(or copy it whole)", source, tier, interval)
+        raise AlignmentError(f"{message}: the file is truncated; write or copy it again, whole",
+                             source, tier, interval)
     try:
         parsed = textgrid_io.parseTextgridStr(text, includeEmptyIntervals=True)
     except Exception as error:  # praatio raises several types for malformed files
@@ -254,16 +254,26 @@ _LONG_ITEM_RE = re.compile(r"^\s*item\s*\[\s*\d+\s*\]\s*:")
 _LONG_NAME_RE = re.compile(r'^\s*name\s*=\s*"(.*)"\s*$')
 _LONG_SIZE_RE = re.compile(r"^\s*(intervals|points)\s*:\s*size\s*=\s*(\d+)")
 _LONG_ENTRY_RE = re.compile(r"^\s*(?:text|mark)\s*=")
+_LONG_LAYOUT_RE = re.compile(r"^\s*item\s*\[\s*\]\s*:", re.MULTILINE)
+
+
+def _tiers(n: int) -> str:
+    return f"{n} tier{'' if n == 1 else 's'}"
 
 
 def _truncation(text: str) -> tuple[str, str | None, int | None] | None:
     """``(message, tier name, first missing interval)`` when a TextGrid ends before the tiers
     and intervals it declares (praatio fills a short-format file's missing end with one empty
-    interval, and fails on a long-format one with an IndexError), else None."""
-    if "item [" in text or "item[" in text:
-        return _long_truncation(text)
+    interval, and fails on a long-format one with an IndexError), else None. A file that ends
+    inside a label (an odd number of quotes: Praat doubles a quote inside a label) lacks that
+    label's interval."""
+    unclosed = text.count('"') % 2 == 1
+    if _LONG_LAYOUT_RE.search(text):
+        return _long_truncation(text, unclosed)
     header = _HEADER_RE.search(text)
     tokens = _TOKEN_RE.findall(text[header.end():] if header else text)
+    if unclosed and tokens and tokens[-1].startswith('"'):
+        tokens.pop()  # the cut label
     if len(tokens) < 3 or tokens[2] != "<exists>":
         return None  # <absent> tiers, or not a layout this check knows
     try:
@@ -273,8 +283,8 @@ def _truncation(text: str) -> tuple[str, str | None, int | None] | None:
     at = 4
     for number in range(1, declared + 1):
         if at + 5 > len(tokens):
-            return (f"the file declares {declared} tiers and ends inside tier {number}", None,
-                    None)
+            return (f"the file declares {_tiers(declared)} and ends inside tier {number}",
+                    None, None)
         kind, name = tokens[at].strip('"'), tokens[at + 1].strip('"')
         try:
             size = int(tokens[at + 4])
@@ -289,8 +299,9 @@ def _truncation(text: str) -> tuple[str, str | None, int | None] | None:
     return None
 
 
-def _long_truncation(text: str) -> tuple[str, str | None, int | None] | None:
-    """:func:`_truncation` of a long-format TextGrid (one ``key = value`` a line)."""
+def _long_truncation(text: str, unclosed: bool) -> tuple[str, str | None, int | None] | None:
+    """:func:`_truncation` of a long-format TextGrid (one ``key = value`` a line);
+    ``unclosed``: the file ends inside its last label."""
     declared = None
     tiers: list[list] = []  # [name, declared entries, entries with their text]
     for line in text.splitlines():
@@ -305,12 +316,14 @@ def _long_truncation(text: str) -> tuple[str, str | None, int | None] | None:
             tiers[-1][1] = (m.group(1), int(m.group(2)))
         elif _LONG_ENTRY_RE.match(line):
             tiers[-1][2] += 1
+    if unclosed and tiers and tiers[-1][2]:
+        tiers[-1][2] -= 1  # the last label is cut
     for name, size, found in tiers:
         if size is not None and found < size[1]:
             return (f"the file ends after {found} of the tier's {size[1]} {size[0]}", name,
                     found + 1)
     if declared is not None and len(tiers) < declared:
-        return (f"the file declares {declared} tiers and holds {len(tiers)}", None, None)
+        return (f"the file declares {_tiers(declared)} and holds {len(tiers)}", None, None)
     return None
 
 
