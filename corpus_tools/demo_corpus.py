@@ -71,14 +71,14 @@ FPS = 25
 CRF = 18
 #: x264 preset of the recordings: ``ultrafast`` encodes a 512×512 frame in 4.3 ms of CPU
 #: against ``veryfast``'s 7.1 ms and decodes in 1.0 against 1.2 ms, at a higher PSNR at the same
-#: CRF (43.0 against 41.0 dB re-encoding a demo recording) for files 4 times the size (~25 MB
-#: for the default corpus): the encode was a third of rendering the demo corpus.
+#: CRF (43.0 against 41.0 dB re-encoding a demo recording) for files 4 times the size (31 MB
+#: for the default Mandarin corpus): the encode was a third of rendering the demo corpus.
 PRESET = "ultrafast"
 #: Version of the demo speaker's look and motion (photo preparation, mesh, mouth, targets);
 #: raised whenever its recordings change, so that cached demo corpora are rebuilt.
 #: 2: native 512×512 frames, smoothed smile creases, perioral mesh, narrower rounding.
 #: 3: the mouth corners' shadow is a crease along the lip line, not a round spot.
-#: 4: no specks on nearly closed lips (squashed mesh triangles take a bounded map).
+#: 4: no specks on nearly closed lips (mesh slivers take a map that does not magnify).
 SPEAKER_VERSION = 4
 
 #: Where the designed default scripts are shipped (module docstring, Speed).

@@ -331,3 +331,27 @@ def test_the_shipped_demo_scripts_are_what_the_design_chooses(language):
         f"{demo_corpus.default_sentences(language)}, {language!r}, 0).write(PATH)")
     assert demo_corpus.shipped_script(language, 12, 0) is None
     assert demo_corpus.shipped_script(language, demo_corpus.default_sentences(language), 1) is None
+
+
+def test_nearly_closed_lips_show_no_specks(speaker):
+    """Closing lips squash the mesh's inner-lip triangles; their maps must not sample the photo
+    far away (unitsel.render.mesh.MAX_MAGNIFICATION): a newcomer saw dark and orange specks
+    flicker along the lips at rest. With no inner mouth painted (opening under 0.004), no pixel
+    of the lips' box may be near-black (the closed-lip seam is drawn at 0.45 of the lip colour);
+    the unbounded maps left 86 such pixels over these 44 frames."""
+    import cv2
+
+    model = DynamicVisemeModel("zh")
+    closed = 0
+    for seed, text in enumerate(["妈妈不怕，宝宝慢慢吃饭。", "爸爸买了一本书。我们都爱读书。",
+                                 "不要把帽子放在门口。"]):
+        track = model.track(text_to_utterance(text, "zh"), fps=25)
+        motion = speaker.motion(track.n_frames, 25, seed=seed)
+        for k in np.flatnonzero(track.values[:, 1] < 0.004):
+            image, points = speaker.frame(track.values[k], motion.poses[k], motion.blinks[k])
+            (x0, y0), (x1, y1) = points[48:60].min(0).astype(int) - 2, points[48:60].max(
+                0).astype(int) + 3
+            grey = cv2.cvtColor(image[y0:y1, x0:x1], cv2.COLOR_RGB2GRAY)
+            assert (grey < 45).sum() == 0, (text, int(k))
+            closed += 1
+    assert closed >= 30

@@ -18,12 +18,13 @@ Triangles that cover no area (``degenerate``)
     A triangle whose destination collapses to a line (closed lips, a blink) has no affine map.
     ``"skip"`` (the morph): a triangle with ``|det| <= tolerance`` is not drawn, so its pixels
     belong to its neighbours or map to themselves. ``"least_squares"`` (the demo speaker): one
-    with ``|det| < tolerance``, or squashed to less than :data:`SLIVER_AREA_RATIO` of its source
-    area, takes the least-squares map along its long side (its centred vertices' pseudo-inverse
-    without the thin direction, so that it does not magnify across it) and is drawn before the
-    others, so that its neighbours own the pixels they share. (A sliver's exact map magnifies a
-    hundredfold across it: the pixels the rasteriser gives it on its edges then sampled the
-    photo far away, dark and orange specks along nearly closed lips that a newcomer saw.)
+    with ``|det| < tolerance``, or whose exact map would magnify more than
+    :data:`MAX_MAGNIFICATION` times in some direction (a sliver), takes the least-squares map
+    along its long side (its centred vertices' pseudo-inverse without the thin direction, so
+    that it does not magnify across it) and is drawn before the others, so that its neighbours
+    own the pixels they share. (The exact map of a closed lip's sliver magnified hundreds of
+    times across it: the pixels the rasteriser gives it on its edges then sampled the photo far
+    away, dark and orange specks along nearly closed lips that a newcomer saw.)
 """
 
 from __future__ import annotations
@@ -37,9 +38,10 @@ SUBPIXEL_BITS = 4
 """Fractional bits of the vertex positions given to :func:`cv2.fillConvexPoly`."""
 
 DEGENERATE = ("skip", "least_squares")
-SLIVER_AREA_RATIO = 0.01
-"""With ``degenerate="least_squares"``, a destination triangle under this fraction of its
-source triangle's area counts as flat (module docstring)."""
+MAX_MAGNIFICATION = 8.0
+"""With ``degenerate="least_squares"``, a triangle whose exact map (destination → source)
+stretches some direction more than this many times counts as flat (module docstring): a pixel
+half outside it then samples at most 4 source pixels away."""
 SLIVER_RCOND = 0.5
 """A flat triangle's map keeps the directions of its centred vertices whose singular value is
 at least this fraction of the largest (its long side; both for a tiny, well-shaped one)."""
@@ -93,16 +95,14 @@ def triangle_maps(source: np.ndarray, destination: np.ndarray, triangles: np.nda
     src = source[triangles]
     homogeneous = np.concatenate([dst, np.ones((*dst.shape[:2], 1))], axis=2)  # rows = points
     area = np.abs(np.linalg.det(homogeneous))
-    if degenerate == "skip":
-        flat = ~(area > tolerance)
-    else:
-        source_area = np.abs(np.linalg.det(np.concatenate(
-            [src, np.ones((*src.shape[:2], 1))], axis=2)))
-        flat = (area < tolerance) | (area < SLIVER_AREA_RATIO * source_area)
+    flat = ~(area > tolerance) if degenerate == "skip" else area < tolerance
     maps = np.empty((len(triangles), 2, 3))
     if (~flat).any():
         # solve homogeneous @ X = src for X (3x2): the map is X.T
         maps[~flat] = np.linalg.solve(homogeneous[~flat], src[~flat]).transpose(0, 2, 1)
+    if degenerate != "skip" and (~flat).any():  # slivers: see MAX_MAGNIFICATION
+        stretch = np.linalg.norm(maps[~flat][:, :, :2], ord=2, axis=(1, 2))
+        flat[np.flatnonzero(~flat)[stretch > MAX_MAGNIFICATION]] = True
     if degenerate == "skip":
         maps[flat] = np.eye(2, 3)
         return maps, np.flatnonzero(~flat)
@@ -205,7 +205,7 @@ def piecewise_affine_warp(image: np.ndarray, source: np.ndarray, destination: np
 
 __all__ = [
     "DEGENERATE",
-    "SLIVER_AREA_RATIO",
+    "MAX_MAGNIFICATION",
     "SLIVER_RCOND",
     "SUBPIXEL_BITS",
     "piecewise_affine_maps",
