@@ -201,6 +201,7 @@ def test_units_mistakes(capsys, files, tmp_path, args, needle):
     (["unitsel", "say", "x", "--outptu", "e.mp4"], "unitsel say",
      "unrecognized arguments: --outptu e.mp4"),
     (["unitsel", "--no-such-option"], "unitsel", "unrecognized arguments: --no-such-option"),
+    (["unitsel", "--bogus", "say", "hi"], "unitsel", "unrecognized arguments: --bogus"),
     (["corpus-tools", "info", "x.corpus", "--chek"], "corpus-tools info",
      "unrecognized arguments: --chek"),
     (["unitsel", "nosuchcommand"], "unitsel", "invalid choice: 'nosuchcommand'"),

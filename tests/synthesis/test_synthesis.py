@@ -48,7 +48,7 @@ def test_read_inputs_refuses_missing_and_conflicting_inputs(tmp_path):
                    encoding="utf-8")
     silent = read_inputs(text=None, alignment=lab, utterance=None, **common)
     assert silent.audio is None and silent.notes == [
-        "no audio was given with the alignment (--audio FILE): the video is silent"]
+        "no audio was given with the alignment: the video is silent"]
     assert not read_inputs(text=None, alignment=lab, utterance=None, no_audio=True,
                            **common).notes
 

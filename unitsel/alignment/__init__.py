@@ -120,9 +120,9 @@ def read_alignment(path: str | Path, language: str, format: str | None = None, *
                                  source) from None
         fmt = next((f for f in FORMATS if f.sniff(path, head)), None)
     if fmt is None and path.suffix.lower() in MEDIA_SUFFIXES:
-        raise AlignmentError(f"this is a recording ({path.suffix}), not an alignment: give its "
-                             f"alignment ({_known()}) with --alignment and the recording with "
-                             "--audio (or make one with corpus-tools align)", source)
+        raise AlignmentError(f"this is a recording ({path.suffix}), not an alignment: give the "
+                             f"recording's alignment file instead ({_known()}; corpus-tools "
+                             "align makes one)", source)
     if fmt is None:
         raise AlignmentError(f"cannot tell the alignment format from the suffix "
                              f"{path.suffix or '(none)'!r} or the content; known formats: "

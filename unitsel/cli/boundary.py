@@ -43,21 +43,30 @@ class CommandParser(argparse.ArgumentParser):
                                    f"(see {self.prog} --help)\n")
 
     def parse_args(self, args=None, namespace=None):  # type: ignore[override]
-        """argparse's, but an unknown option is blamed on the command it was given to
+        """argparse's, but an unknown option after a command is blamed on that command
         (``unitsel say: error: unrecognized arguments: --outptu``), not on the program."""
-        namespace, extras = self.parse_known_args(args, namespace)
+        argv = list(sys.argv[1:] if args is None else args)
+        namespace, extras = self.parse_known_args(argv, namespace)
         if extras:
-            self.command_parser(namespace).error(f"unrecognized arguments: {' '.join(extras)}")
+            self.command_parser(namespace, argv, extras[0]).error(
+                f"unrecognized arguments: {' '.join(extras)}")
         return namespace
 
-    def command_parser(self, namespace: argparse.Namespace) -> argparse.ArgumentParser:
-        """The (sub-)command parser that ``namespace`` was parsed by."""
+    def command_parser(self, namespace: argparse.Namespace, argv: list[str], extra: str
+                       ) -> argparse.ArgumentParser:
+        """The (sub-)command parser whose arguments ``extra`` stood among: the innermost
+        command named before it in ``argv``."""
         for action in self._actions:
             if isinstance(action, argparse._SubParsersAction):
-                chosen = action.choices.get(getattr(namespace, action.dest, None) or "")
-                if chosen is not None:
-                    return (chosen.command_parser(namespace)
-                            if isinstance(chosen, CommandParser) else chosen)
+                name = getattr(namespace, action.dest, None) or ""
+                chosen = action.choices.get(name)
+                if chosen is None or name not in argv or extra not in argv:
+                    return self
+                if argv.index(extra) < argv.index(name):
+                    return self
+                rest = argv[argv.index(name) + 1:]
+                return (chosen.command_parser(namespace, rest, extra)
+                        if isinstance(chosen, CommandParser) else chosen)
         return self
 
 

@@ -128,7 +128,7 @@ def read_inputs(
     notes = ([] if audio_track is None
              else check_audio_length(audio_track, n_frames / fps, what, fit_audio))
     if alignment is not None and audio is None and not no_audio:
-        notes.append("no audio was given with the alignment (--audio FILE): the video is silent")
+        notes.append("no audio was given with the alignment: the video is silent")
     return SynthesisInputs(utterance, audio_track, n_frames, notes)
 
 
