@@ -93,6 +93,8 @@ def share(errors) -> float:
 
 def word_errors(words, timed) -> list[float]:
     """Start and end errors of every word; ``timed`` is (text, start, end) per word."""
+    if not timed:  # the aligner failed: every boundary missed
+        return [float("inf")] * (2 * len(words))
     errors = []
     for (start, end, text), (got, got_start, got_end) in zip(words, timed, strict=True):
         assert got == text, (got, text)
@@ -101,7 +103,9 @@ def word_errors(words, timed) -> list[float]:
 
 
 def words_of(utterance) -> list[tuple[str, float, float]]:
-    return [(w.text, w.start, w.end) for w in utterance.words]
+    """The words of an aligned utterance; none when the aligner gave none (PocketSphinx failed:
+    every boundary then counts as missed)."""
+    return [] if utterance is None else [(w.text, w.start, w.end) for w in utterance.words]
 
 
 def unshifted(audio: Audio, text: str):

@@ -63,8 +63,9 @@ def boundary_errors(utterance, words, setup: str, group: int) -> list[Boundary]:
             last[unit.word] = k
     return [(setup, group, boundary_class(units[k - 1].label, units[k].label),
              units[k].start - ref)
-            for w, (start, end, _) in enumerate(words)
-            for k, ref in ((first[w], start), (last[w] + 1, end))]
+            for w, (start, end, _) in enumerate(words) if w in first
+            for k, ref in ((first[w], start), (last[w] + 1, end))
+            if 0 < k < len(units)]  # a word at the recording's very start or end: no class
 
 
 def collect(data: Path) -> list[Boundary]:

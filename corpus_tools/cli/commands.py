@@ -91,7 +91,7 @@ def jobs_from_args(inputs: Sequence[str], alignments: Sequence[str]):
     folders = [x for x in inputs if Path(x).is_dir()]
     if len(alignments) != len(videos):
         absent = [str(v) for v in videos if not v.exists()]
-        if absent and not alignments:
+        if absent:
             raise UnitselError(f"{absent[0]}: no such file or folder (give a FOLDER of "
                                "recordings and their alignments, or each VIDEO with its "
                                "--alignment FILE)")
