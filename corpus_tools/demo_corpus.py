@@ -120,8 +120,11 @@ def speech_available() -> bool:
     return True
 
 
-def timed_units(text: str, language: str, use_speech: bool
-                ) -> tuple[Utterance, np.ndarray | None, int | None]:
+TimedUnits = tuple[Utterance, np.ndarray | None, int | None]
+"""A sentence's timed units and, with speech, its samples and their sample rate."""
+
+
+def timed_units(text: str, language: str, use_speech: bool) -> TimedUnits:
     """The sentence's timed units and, with speech, its samples and sample rate."""
     if use_speech:
         from unitsel.speech import speak
@@ -131,6 +134,19 @@ def timed_units(text: str, language: str, use_speech: bool
     from unitsel.text import text_to_utterance
 
     return text_to_utterance(text, language), None, None
+
+
+def speak_script(texts: Sequence[str], language: str) -> list[TimedUnits]:
+    """:func:`timed_units` with speech for every sentence, spoken in order in this process.
+
+    espeak-ng is not stateless: the same text comes out up to a pitch period (~12 ms) longer or
+    shorter depending on what the process spoke before (neither its random seeds nor
+    re-initialising it resets that). :func:`build_demo_corpus` therefore speaks the whole
+    script in one pool worker that has spoken nothing yet (without a pool, in a new process:
+    :func:`speak_in_fresh_process`), so the corpus depends neither on how the sentences were
+    shared among the workers nor on what the calling program spoke before.
+    """
+    return [timed_units(text, language, True) for text in texts]
 
 
 def write_video(path: Path, frames: Iterable[np.ndarray], size: tuple[int, int], fps: int = FPS,
@@ -146,9 +162,35 @@ def write_video(path: Path, frames: Iterable[np.ndarray], size: tuple[int, int],
                             samples, sample_rate)
 
 
+_SPEAK_SCRIPT = ("import pickle, sys; from corpus_tools.demo_corpus import speak_script; "
+                 "sys.stdout.buffer.write(pickle.dumps(speak_script(*pickle.load(sys.stdin.buffer))))")
+
+
+def speak_in_fresh_process(texts: Sequence[str], language: str) -> list[TimedUnits]:
+    """:func:`speak_script` in a new Python process (it has spoken nothing), ~0.5 s."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    package_root = str(Path(__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [package_root, *filter(None, [os.environ.get("PYTHONPATH")])])}
+    done = subprocess.run([sys.executable, "-c", _SPEAK_SCRIPT],
+                          input=pickle.dumps((list(texts), language)), capture_output=True,
+                          env=env, check=False)
+    if done.returncode != 0:
+        message = done.stderr.decode(errors="replace").strip().splitlines()
+        raise UnitselError("espeak-ng could not speak the demo script: "
+                           + (message[-1] if message else f"exit status {done.returncode}"))
+    return pickle.loads(done.stdout)
+
+
 def render_recording(text: str, stem: Path, language: str, seed: int, use_speech: bool,
-                     speaker=None, model=None) -> DemoRecording:
-    """Render one sentence of the demo speaker to ``STEM.mp4``, ``.TextGrid``, ``.lips.csv``."""
+                     speaker=None, model=None, spoken: TimedUnits | None = None
+                     ) -> DemoRecording:
+    """Render one sentence of the demo speaker to ``STEM.mp4``, ``.TextGrid``, ``.lips.csv``
+    (its timed units ``spoken`` when given, e.g. by :func:`speak_script`)."""
     from unitsel.alignment.textgrid import write_textgrid
     from unitsel.parametric.demo_speaker import DemoSpeaker
     from unitsel.parametric.dvm import DynamicVisemeModel
@@ -156,7 +198,7 @@ def render_recording(text: str, stem: Path, language: str, seed: int, use_speech
 
     speaker = speaker or DemoSpeaker()
     model = model or DynamicVisemeModel(language)
-    utterance, samples, rate = timed_units(text, language, use_speech)
+    utterance, samples, rate = spoken or timed_units(text, language, use_speech)
     track = model.track(utterance, fps=FPS)
     motion = speaker.motion(track.n_frames, track.fps, seed=seed)
     landmarks: list[np.ndarray] = []
@@ -193,10 +235,10 @@ def _renderer(seed: int, language: str):
 
 
 def render_job(text: str, stem: str, language: str, seed: int, use_speech: bool,
-               speaker_seed: int) -> DemoRecording:
+               speaker_seed: int, spoken: TimedUnits | None = None) -> DemoRecording:
     """:func:`render_recording` with this process's speaker (a pool worker's job)."""
     speaker, model = _renderer(speaker_seed, language)
-    return render_recording(text, Path(stem), language, seed, use_speech, speaker, model)
+    return render_recording(text, Path(stem), language, seed, use_speech, speaker, model, spoken)
 
 
 def render_recordings(texts: Sequence[str], folder: Path, language: str, seed: int,
@@ -205,8 +247,12 @@ def render_recordings(texts: Sequence[str], folder: Path, language: str, seed: i
     """Render ``texts`` as ``folder/demo_NNN.*`` (on ``pool`` when given), in order, with a
     progress bar (sentences done, time left)."""
     log = log or (lambda message: None)
+    spoken: list[TimedUnits | None] = [None] * len(texts)
+    if use_speech:  # the whole script in one process that has spoken nothing (speak_script)
+        spoken = next(pool.map(speak_script, [list(texts)], [language])) if pool is not None \
+            else speak_in_fresh_process(texts, language)
     jobs = [(text, str(folder / f"demo_{k:03d}"), language, seed * 100003 + k, use_speech,
-             seed) for k, text in enumerate(texts)]
+             seed, spoken[k]) for k, text in enumerate(texts)]
     from unitsel.progress import progress_bar
 
     bar = progress_bar("demo speaker: rendering", "sentence", len(jobs), enabled=show_progress)
@@ -392,6 +438,8 @@ __all__ = [
     "render_recording",
     "render_recordings",
     "shipped_script",
+    "speak_in_fresh_process",
+    "speak_script",
     "speech_available",
     "write_video",
 ]
