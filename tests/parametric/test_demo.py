@@ -222,7 +222,7 @@ def test_design_command(tmp_path, capsys):
 # --- the demo corpus ------------------------------------------------------------------------
 
 
-# the ``demo`` fixture (3 sentences through the normal indexer) is in tests/conftest.py
+# the ``demo`` fixture (DEMO_TEXTS through the normal indexer) is in tests/conftest.py
 
 
 @pytest.mark.data
@@ -248,17 +248,15 @@ def test_demo_corpus_files(demo):
 @pytest.mark.data
 def test_demo_speech_does_not_depend_on_how_many_workers_render(demo, tmp_path):
     """espeak-ng's output depends on what its process spoke before (demo_corpus.speak_script):
-    shared among another number of workers, the sentences are spoken as before, so the unit
-    times of the demo corpus are the same."""
-    from corpus_tools.demo_cache import demo_workers
+    built without a pool (the ``demo`` fixture: the script spoken by a new process, after this
+    test process spoke before) and on a pool of 3 workers, the demo corpus has
+    the same unit times."""
     from unitsel.alignment import read_alignment
 
     if not demo.speech:
         pytest.skip("espeak-ng speech is not available: the demo corpus is timed without it")
-    if demo_workers() < 2:
-        pytest.skip("one CPU: the demo fixture was built without a pool of workers")
     other = demo_corpus.build_demo_corpus(tmp_path / "corpus", "zh", texts=list(DEMO_TEXTS),
-                                          seed=0, workers=3 if demo_workers() != 3 else 2)
+                                          seed=0, workers=3)
 
     def unit_ends(result) -> list[list[float]]:
         return [[u.end for u in read_alignment(r.alignment, "zh").units]
