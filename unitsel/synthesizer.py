@@ -293,6 +293,10 @@ class Synthesizer:
             match, selection failures and background problems (the message says which).
         """
         clock = time.perf_counter()
+        if not lang and alignment is not None:  # GRID's .align files are English
+            from unitsel.alignment import alignment_language
+
+            lang = alignment_language(alignment)
         lang = lang or self.corpus.language
         inputs = read_inputs(text=text, alignment=alignment, audio=audio, utterance=utterance,
                              lang=lang, fps=self.fps, no_audio=no_audio, fit_audio=fit_audio,

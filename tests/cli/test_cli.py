@@ -77,3 +77,17 @@ def test_outputs_get_ordinary_permissions(tmp_path):
     os.umask(mask)
     assert out.stat().st_mode & 0o777 == 0o666 & ~mask
     assert temporary_file(tmp_path / "x.mp4").stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_grid_alignment_with_a_mandarin_corpus_names_the_real_mismatch(demo, tmp_path):
+    """The input's language defaults to the alignment's own where its format fixes one, so a
+    GRID alignment given to a Mandarin corpus is refused once, for the languages, not read as
+    Mandarin ("GRID alignments are English: read them with 'en'", then a second error)."""
+    path = DATA / "grid_s1" / "align" / "bbaf3s.align"
+    if not path.exists():
+        pytest.skip(f"GRID data not found at {path.parent} (../shared/data is absent)")
+    for command in (("select",), ("synth", "--no-audio", "-o", str(tmp_path / "x.mp4"))):
+        result = run(*command, "--alignment", str(path), "-c", str(demo.output))
+        assert result.returncode == 2, result.stderr
+        assert "the utterance is English but the corpus" in result.stderr, result.stderr
+        assert "Mandarin" in result.stderr and "Traceback" not in result.stderr

@@ -70,6 +70,15 @@ def _by_suffix(path: Path) -> AlignmentFormat | None:
     return next((f for f in FORMATS if suffix in f.suffixes), None)
 
 
+def alignment_language(path: str | Path | None) -> str | None:
+    """The language an alignment file must be in, known from its suffix alone (``.align``:
+    GRID, English), else None (and for no file). The commands take it as the input's language
+    when none is given, before the corpus's: a GRID alignment given to a Mandarin corpus is
+    refused as English input, not read as Mandarin."""
+    fmt = _by_suffix(Path(path)) if path is not None else None
+    return fmt.language if fmt is not None else None
+
+
 def read_alignment(path: str | Path, language: str, format: str | None = None, *,
                    speaker: str | None = None, tier: str | None = None) -> Utterance:
     """Read an alignment file into an :class:`~unitsel.Utterance`.
@@ -182,6 +191,7 @@ __all__ = [
     "HtkLabFormat",
     "JsonFormat",
     "TextGridFormat",
+    "alignment_language",
     "format_names",
     "get_format",
     "is_silence",

@@ -21,10 +21,14 @@ class AlignmentFormat(ABC):
         Short name used by ``--format`` options (``textgrid``, ``htk``, ``grid``, ``json``).
     suffixes : tuple of str
         File name endings this format claims (lower case, with the dot).
+    language : str or None
+        The language every file of this format is in (GRID's are English), or None when the
+        format holds any language.
     """
 
     name: str
     suffixes: tuple[str, ...]
+    language: str | None = None
 
     def sniff(self, path: Path, head: bytes) -> bool:
         """Whether a file with these first bytes is in this format (used when the suffix is

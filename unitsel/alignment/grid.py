@@ -46,6 +46,7 @@ class GridAlignFormat(AlignmentFormat):
 
     name = "grid"
     suffixes = (".align",)
+    language = "en"
 
     def __init__(self, duration_model: DurationModel | None = None):
         self.duration_model = duration_model

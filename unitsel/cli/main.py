@@ -51,10 +51,10 @@ def _utterance_from_args(args: argparse.Namespace) -> Utterance:
         raise UnitselError("give either TEXT or --alignment FILE, not both")
     check_tier_arguments(args)
     if args.alignment:
-        from unitsel.alignment import read_alignment
+        from unitsel.alignment import alignment_language, read_alignment
 
         # GRID .align files are English by definition; everything else defaults to Mandarin.
-        lang = args.lang or ("en" if str(args.alignment).lower().endswith(".align") else "zh")
+        lang = args.lang or alignment_language(args.alignment) or "zh"
         return read_alignment(args.alignment, lang, speaker=args.speaker, tier=args.tier)
     if args.text is None:
         raise UnitselError("give a TEXT to convert (or --alignment FILE); "
@@ -154,7 +154,9 @@ def _run_select(args: argparse.Namespace) -> int:
     check_tier_arguments(args)
     _check_output(args.output)
     with Corpus.open(args.corpus) as corpus:
-        lang = args.lang or corpus.language
+        from unitsel.alignment import alignment_language
+
+        lang = args.lang or alignment_language(args.alignment) or corpus.language
         if args.alignment:
             from unitsel.alignment import read_alignment
 

@@ -231,9 +231,11 @@ def _alignment_input(synthesizer, args: argparse.Namespace) -> dict:
     speaker, tier = getattr(args, "speaker", None), getattr(args, "tier", None)
     if path is None or (speaker is None and tier is None):
         return {"alignment": path}
+    from unitsel.alignment import alignment_language
     from unitsel.synthesis.inputs import read_checked_alignment
 
-    lang = args.lang or getattr(synthesizer, "lang", None) or synthesizer.corpus.language
+    lang = (args.lang or getattr(synthesizer, "lang", None) or alignment_language(path)
+            or synthesizer.corpus.language)
     return {"utterance": read_checked_alignment(path, lang, speaker=speaker, tier=tier)}
 
 
