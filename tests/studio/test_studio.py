@@ -397,3 +397,15 @@ def test_the_page_plays_the_video_in_headless_chromium(studio_server, tmp_path):
     keep = os.environ.get("UNITSEL_STUDIO_SCREENSHOT")
     if keep:
         shutil.copy(shot, keep)
+
+
+def test_an_uploaded_grid_alignment_is_english_input_whatever_the_corpus():
+    """As on the command line (unitsel.alignment.alignment_language): without a lang field, a
+    GRID .align upload is English input, so a Mandarin corpus refuses it for the languages."""
+    from unitsel.studio import jobs
+
+    upload = jobs.Upload("bbaf3s.align", b"0 18000 sil\n18000 24000 bin\n24000 74500 sil\n")
+    assert jobs.read_request({}, "zh", alignment=upload).lang == "en"
+    assert jobs.read_request({"lang": "zh"}, "zh", alignment=upload).lang == "zh"
+    textgrid = jobs.Upload("x.TextGrid", b"")
+    assert jobs.read_request({}, "zh", alignment=textgrid).lang == "zh"
