@@ -275,7 +275,9 @@ class Synthesizer:
         audio : path or AudioTrack, optional
             The sound to mux (a wav, mp3, flac, or a video's audio).
         lang : {"zh", "en"}, optional
-            Language of the input; default the corpus's.
+            Language of the input; default the alignment file's own where its format fixes
+            one (GRID's ``.align``: English, :func:`unitsel.alignment.alignment_language`),
+            else the corpus's.
         utterance : Utterance, optional
             Ready timed units (instead of text or alignment).
         no_audio : bool

@@ -135,12 +135,10 @@ def read_request(fields: dict[str, Any], corpus_language: str, *,
     if text is not None and len(text) > MAX_TEXT_CHARS:
         raise UnitselError(f"the text has {len(text)} characters; the studio takes at most "
                            f"{MAX_TEXT_CHARS} (use unitsel synth for longer texts)")
-    if not fields.get("lang") and alignment is not None:  # GRID's .align files are English
-        from unitsel.alignment import alignment_language
+    from unitsel.alignment import alignment_language  # GRID's .align files are English
 
-        lang = alignment_language(Path(alignment.name).name) or corpus_language
-    else:
-        lang = fields.get("lang") or corpus_language
+    lang = (fields.get("lang") or alignment_language(alignment.name if alignment else None)
+            or corpus_language)
     if lang not in ("zh", "en"):
         raise UnitselError(f"lang must be zh or en, got {quote(lang)}")
     alpha = _number(fields, "alpha", DEFAULT_ALPHA)
