@@ -79,7 +79,9 @@ PRESET = "ultrafast"
 #: 2: native 512×512 frames, smoothed smile creases, perioral mesh, narrower rounding.
 #: 3: the mouth corners' shadow is a crease along the lip line, not a round spot.
 #: 4: no specks on nearly closed lips (mesh slivers take a map that does not magnify).
-SPEAKER_VERSION = 4
+#: 5: each sentence's speech as espeak-ng speaks it from its initial state
+#:    (:mod:`unitsel.speech.binding` loads the library afresh for every synthesis).
+SPEAKER_VERSION = 5
 
 #: Where the designed default scripts are shipped (module docstring, Speed).
 SHIPPED_SCRIPTS = Path(__file__).resolve().parent / "data"
@@ -136,19 +138,6 @@ def timed_units(text: str, language: str, use_speech: bool) -> TimedUnits:
     return text_to_utterance(text, language), None, None
 
 
-def speak_script(texts: Sequence[str], language: str) -> list[TimedUnits]:
-    """:func:`timed_units` with speech for every sentence, spoken in order in this process.
-
-    espeak-ng is not stateless: the same text comes out up to a pitch period (~12 ms) longer or
-    shorter depending on what the process spoke before (neither its random seeds nor
-    re-initialising it resets that). :func:`build_demo_corpus` therefore speaks the whole
-    script in one pool worker that has spoken nothing yet (without a pool, in a new process:
-    :func:`speak_in_fresh_process`), so the corpus depends neither on how the sentences were
-    shared among the workers nor on what the calling program spoke before.
-    """
-    return [timed_units(text, language, True) for text in texts]
-
-
 def write_video(path: Path, frames: Iterable[np.ndarray], size: tuple[int, int], fps: int = FPS,
                 samples: np.ndarray | None = None, sample_rate: int | None = None) -> int:
     """Encode RGB frames (streamed) as H.264 mp4 (x264 at :data:`CRF` and :data:`PRESET`),
@@ -162,35 +151,9 @@ def write_video(path: Path, frames: Iterable[np.ndarray], size: tuple[int, int],
                             samples, sample_rate)
 
 
-_SPEAK_SCRIPT = ("import pickle, sys; from corpus_tools.demo_corpus import speak_script; "
-                 "sys.stdout.buffer.write(pickle.dumps(speak_script(*pickle.load(sys.stdin.buffer))))")
-
-
-def speak_in_fresh_process(texts: Sequence[str], language: str) -> list[TimedUnits]:
-    """:func:`speak_script` in a new Python process (it has spoken nothing), ~0.5 s."""
-    import os
-    import pickle
-    import subprocess
-    import sys
-
-    package_root = str(Path(__file__).resolve().parents[1])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
-        [package_root, *filter(None, [os.environ.get("PYTHONPATH")])])}
-    done = subprocess.run([sys.executable, "-c", _SPEAK_SCRIPT],
-                          input=pickle.dumps((list(texts), language)), capture_output=True,
-                          env=env, check=False)
-    if done.returncode != 0:
-        message = done.stderr.decode(errors="replace").strip().splitlines()
-        raise UnitselError("espeak-ng could not speak the demo script: "
-                           + (message[-1] if message else f"exit status {done.returncode}"))
-    return pickle.loads(done.stdout)
-
-
 def render_recording(text: str, stem: Path, language: str, seed: int, use_speech: bool,
-                     speaker=None, model=None, spoken: TimedUnits | None = None
-                     ) -> DemoRecording:
-    """Render one sentence of the demo speaker to ``STEM.mp4``, ``.TextGrid``, ``.lips.csv``
-    (its timed units ``spoken`` when given, e.g. by :func:`speak_script`)."""
+                     speaker=None, model=None) -> DemoRecording:
+    """Render one sentence of the demo speaker to ``STEM.mp4``, ``.TextGrid``, ``.lips.csv``."""
     from unitsel.alignment.textgrid import write_textgrid
     from unitsel.parametric.demo_speaker import DemoSpeaker
     from unitsel.parametric.dvm import DynamicVisemeModel
@@ -198,7 +161,7 @@ def render_recording(text: str, stem: Path, language: str, seed: int, use_speech
 
     speaker = speaker or DemoSpeaker()
     model = model or DynamicVisemeModel(language)
-    utterance, samples, rate = spoken or timed_units(text, language, use_speech)
+    utterance, samples, rate = timed_units(text, language, use_speech)
     track = model.track(utterance, fps=FPS)
     motion = speaker.motion(track.n_frames, track.fps, seed=seed)
     landmarks: list[np.ndarray] = []
@@ -235,10 +198,10 @@ def _renderer(seed: int, language: str):
 
 
 def render_job(text: str, stem: str, language: str, seed: int, use_speech: bool,
-               speaker_seed: int, spoken: TimedUnits | None = None) -> DemoRecording:
+               speaker_seed: int) -> DemoRecording:
     """:func:`render_recording` with this process's speaker (a pool worker's job)."""
     speaker, model = _renderer(speaker_seed, language)
-    return render_recording(text, Path(stem), language, seed, use_speech, speaker, model, spoken)
+    return render_recording(text, Path(stem), language, seed, use_speech, speaker, model)
 
 
 def render_recordings(texts: Sequence[str], folder: Path, language: str, seed: int,
@@ -247,12 +210,8 @@ def render_recordings(texts: Sequence[str], folder: Path, language: str, seed: i
     """Render ``texts`` as ``folder/demo_NNN.*`` (on ``pool`` when given), in order, with a
     progress bar (sentences done, time left)."""
     log = log or (lambda message: None)
-    spoken: list[TimedUnits | None] = [None] * len(texts)
-    if use_speech:  # the whole script in one process that has spoken nothing (speak_script)
-        spoken = next(pool.map(speak_script, [list(texts)], [language])) if pool is not None \
-            else speak_in_fresh_process(texts, language)
     jobs = [(text, str(folder / f"demo_{k:03d}"), language, seed * 100003 + k, use_speech,
-             seed, spoken[k]) for k, text in enumerate(texts)]
+             seed) for k, text in enumerate(texts)]
     from unitsel.progress import progress_bar
 
     bar = progress_bar("demo speaker: rendering", "sentence", len(jobs), enabled=show_progress)
@@ -438,8 +397,6 @@ __all__ = [
     "render_recording",
     "render_recordings",
     "shipped_script",
-    "speak_in_fresh_process",
-    "speak_script",
     "speech_available",
     "write_video",
 ]

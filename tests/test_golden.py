@@ -2,8 +2,9 @@
 recorded in ``tests/golden.json``.
 
 The inputs: a held-out GRID sentence from its own alignment on the small GRID corpus, and a
-Mandarin sentence on a three-sentence demo corpus (no espeak-ng: its output varies by a few
-samples between runs). The frames are hashed before encoding (x264 is not byte-reproducible).
+Mandarin sentence on a three-sentence demo corpus (timed without espeak-ng, whose speech would
+tie the record to one release of its library and voices). The frames are hashed before
+encoding (x264 is not byte-reproducible).
 
 The demo corpus's recordings are H.264 files, and libx264 has been seen (once, under load) not
 to reproduce its bitstream bit for bit, which moves decoded pixels by a fraction of a grey

@@ -247,10 +247,10 @@ def test_demo_corpus_files(demo):
 
 @pytest.mark.data
 def test_demo_speech_does_not_depend_on_how_many_workers_render(demo, tmp_path):
-    """espeak-ng's output depends on what its process spoke before (demo_corpus.speak_script):
-    built without a pool (the ``demo`` fixture: the script spoken by a new process, after this
-    test process spoke before) and on a pool of 3 workers, the demo corpus has
-    the same unit times."""
+    """espeak-ng's wave generator keeps state between syntheses, which the binding resets by
+    loading the library afresh every time (unitsel.speech.binding): built in this process,
+    after other tests spoke (the ``demo`` fixture, no pool), and on a pool of 3 workers that
+    share the sentences out, the demo corpus has the same unit times."""
     from unitsel.alignment import read_alignment
 
     if not demo.speech:

@@ -34,10 +34,8 @@ def check(figures: dict, what: str) -> None:
 def recording(tmp_path_factory):
     folder = tmp_path_factory.mktemp("articulation")
     use_speech = demo_corpus.speech_available()
-    # spoken as the demo corpus speaks its script, by a process that has spoken nothing before
-    spoken = demo_corpus.speak_in_fresh_process([SENTENCE], "zh")[0] if use_speech else None
     return demo_corpus.render_recording(SENTENCE, folder / "sentence", "zh", 7, use_speech,
-                                        DemoSpeaker(seed=7), spoken=spoken)
+                                        DemoSpeaker(seed=7))
 
 
 def test_demo_speaker_renders_at_the_photos_native_size():

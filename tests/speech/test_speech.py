@@ -179,6 +179,22 @@ def test_concurrent_calls_are_serialised():
                                                  "D", "sil"])
 
 
+@pytest.mark.parametrize("text, lang, others", [
+    ("妈妈不怕宝宝慢慢吃饭", "zh", ["今天天气很好，我们去公园散步吧", "我们都爱读书"]),
+    ("Place the red ball on the table.", "en", ["Bin blue at F three soon.", "hello world"]),
+])
+def test_the_same_text_is_spoken_the_same_whatever_was_spoken_before(text, lang, others):
+    """espeak-ng keeps its wave generator's phase in static variables; the binding loads the
+    library afresh for every synthesis, so speech depends on its arguments alone (without that,
+    the second Mandarin speech here came out 225 samples longer)."""
+    first = speak(text, lang)
+    for other in others:
+        speak(other, lang)
+    again = speak(text, lang)
+    assert np.array_equal(first.samples, again.samples)
+    assert [u.start for u in first.utterance.units] == [u.start for u in again.utterance.units]
+
+
 @pytest.mark.parametrize(
     "kwargs, error, needle",
     [

@@ -1,16 +1,24 @@
 """The espeak-ng library through ctypes: loading, the synthesis call, its events (DESIGN.md §3).
 
 libespeak-ng and its data come from the ``espeakng-loader`` wheel (no system package), loaded
-with ctypes on the first :func:`synthesize` (importing this module loads nothing), initialised
-once per process in synchronous mode with ``espeakINITIALIZE_PHONEME_EVENTS``; the synth
-callback collects the samples and the WORD and PHONEME events (positions in samples) as
-:class:`EspeakEvent` objects. espeak-ng keeps global state (voice, parameters, callback), so
-every synthesis holds one module-wide lock.
+with ctypes by :func:`synthesize` (importing this module loads nothing) and initialised in
+synchronous mode with ``espeakINITIALIZE_PHONEME_EVENTS``; the synth callback collects the
+samples and the WORD and PHONEME events (positions in samples) as :class:`EspeakEvent` objects.
+
+espeak-ng is not stateless: the same text comes out up to a pitch period (~12 ms a phoneme)
+longer or shorter depending on what the library spoke before (its wave generator's phase and
+pitch flutter live in static variables; neither ``espeak_ng_SetRandSeed`` nor re-initialising
+resets them). So every synthesis loads the library afresh and unloads it after
+(``espeak_Terminate``, ``dlclose``; under a millisecond, no memory kept): the same text, voice,
+rate and pitch give the same samples whatever the process spoke before, in any order, in any
+worker. The library keeps global state (voice, parameters, callback), so every synthesis holds
+one module-wide lock.
 """
 
 from __future__ import annotations
 
 import ctypes
+import sys
 import threading
 from dataclasses import dataclass
 
@@ -69,7 +77,8 @@ class EspeakEvent:
 
 
 class _Espeak:
-    """The loaded library: one per process (see :func:`_engine`); call under :data:`_LOCK`."""
+    """The library, loaded and initialised for one synthesis (:func:`synthesize`), used under
+    :data:`_LOCK`, then closed (:meth:`close`)."""
 
     def __init__(self) -> None:
         import espeakng_loader
@@ -88,6 +97,7 @@ class _Espeak:
                                      ctypes.c_int, ctypes.c_uint, ctypes.c_uint,
                                      ctypes.c_void_p, ctypes.c_void_p]
         lib.espeak_Synth.restype = ctypes.c_int
+        lib.espeak_Terminate.restype = ctypes.c_int
         data = espeakng_loader.get_data_path().encode()
         rate = lib.espeak_Initialize(_AUDIO_OUTPUT_SYNCHRONOUS, 0, data,
                                      _INITIALIZE_PHONEME_EVENTS | _INITIALIZE_DONT_EXIT)
@@ -133,23 +143,24 @@ class _Espeak:
         samples = np.concatenate(chunks) if chunks else np.zeros(0, np.int16)
         return samples, events
 
+    def close(self) -> None:
+        """Terminate espeak-ng and unload the library, so the next load starts from its
+        initial state (POSIX ``dlclose``; elsewhere the library stays loaded)."""
+        self.lib.espeak_Terminate()
+        handle, self.lib = self.lib._handle, None
+        if sys.platform != "win32":
+            import _ctypes
+
+            _ctypes.dlclose(handle)
+
 
 _LOCK = threading.Lock()
-_ENGINE: _Espeak | None = None
-
-
-def _engine() -> _Espeak:
-    """The process's espeak-ng, initialised on first use (call under :data:`_LOCK`)."""
-    global _ENGINE
-    if _ENGINE is None:
-        _ENGINE = _Espeak()
-    return _ENGINE
-
 
 
 def synthesize(text: str, voice: str, wpm: int, pitch: int
                ) -> tuple[np.ndarray, list[EspeakEvent], int]:
-    """Speak ``text`` with espeak-ng (loaded and initialised on the first call).
+    """Speak ``text`` with espeak-ng, loaded and initialised for this call alone (its output
+    depends on nothing but the arguments).
 
     Parameters
     ----------
@@ -177,8 +188,11 @@ def synthesize(text: str, voice: str, wpm: int, pitch: int
         When the library cannot be loaded.
     """
     with _LOCK:
-        engine = _engine()
-        samples, events = engine.synthesize(voice, text, wpm, pitch)
+        engine = _Espeak()
+        try:
+            samples, events = engine.synthesize(voice, text, wpm, pitch)
+        finally:
+            engine.close()
         return samples, events, engine.sample_rate
 
 
