@@ -246,6 +246,26 @@ def test_english_textgrid_from_mfa_english_us_arpa(tmp_path):
     assert utterance[0].end == 0.1 and utterance[-1].start == 0.9
 
 
+def test_an_alignment_read_in_the_wrong_language_says_which_it_reads_in(tmp_path):
+    mandarin = tmp_path / "nihao.TextGrid"
+    mandarin.write_text(short_textgrid([("phones", GOOD)]), encoding="utf-8")
+    with pytest.raises(AlignmentError, match=r"interval 3: unknown English phone label 'i3'.*"
+                       r"reads as Mandarin, not English: give --lang zh") as caught:
+        read_alignment(mandarin, "en")
+    assert caught.value.path == str(mandarin) and caught.value.interval == 3
+    english = tmp_path / "hello.TextGrid"
+    english.write_text(short_textgrid([("phones", [(0.0, 0.2, "HH"), (0.2, 0.4, "AH0"),
+                                                   (0.4, 0.6, "L"), (0.6, 1.0, "OW1")])]),
+                       encoding="utf-8")
+    with pytest.raises(AlignmentError, match="reads as English, not Mandarin: give --lang en"):
+        read_alignment(english, "zh")
+    bad = tmp_path / "neither.TextGrid"
+    bad.write_text(short_textgrid([("phones", [(0.0, 1.0, "q9")])]), encoding="utf-8")
+    with pytest.raises(AlignmentError) as caught:
+        read_alignment(bad, "en")
+    assert "reads as" not in str(caught.value)
+
+
 # --- bad TextGrids ----------------------------------------------------------------------------
 
 def short_textgrid(tiers: list[tuple[str, list[tuple[float, float, str]]]],

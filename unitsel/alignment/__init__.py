@@ -143,7 +143,10 @@ def read_alignment(path: str | Path, language: str, format: str | None = None, *
                                  f"{fmt.name} file, which has one speaker and no tiers", source)
         fmt = TextGridFormat(phone_tier=tier, word_tier=fmt.word_tier, phone_set=fmt.phone_set,
                              speaker=speaker)
-    utterance = fmt.read(path, language)
+    try:
+        utterance = fmt.read(path, language)
+    except AlignmentError as error:
+        raise _with_language_hint(error, fmt, path, language) from None
     if len(utterance) and utterance.end > MAX_UTTERANCE_SECONDS:  # e.g. a tier's xmax = 1e9
         last = utterance.units[-1]
         raise AlignmentError(too_long(
@@ -151,6 +154,26 @@ def read_alignment(path: str | Path, language: str, format: str | None = None, *
             f"from {last.start:g} s; for a TextGrid, check the tier's and the file's xmax)"),
             source)
     return utterance
+
+
+def _with_language_hint(error: AlignmentError, fmt: AlignmentFormat, path: Path,
+                        language: str) -> AlignmentError:
+    """``error`` (the file cannot be read in ``language``) with the language it reads in, if
+    another one does: a Mandarin TextGrid given with an English corpus says so."""
+    for other in LANGUAGES:
+        if other == language:
+            continue
+        try:
+            fmt.read(path, other)
+        except ValueError:  # AlignmentError, or a front-end error of that language
+            continue
+        name, here = LANGUAGES[other].name, LANGUAGES[language].name
+        hinted = AlignmentError(
+            f"{error}. The file reads as {name}, not {here}: give --lang {other} "
+            f"(lang={other!r} in Python), and for synthesis a corpus of {name} speech")
+        hinted.path, hinted.tier, hinted.interval = error.path, error.tier, error.interval
+        return hinted
+    return error
 
 
 def write_alignment(utterance: Utterance, path: str | Path, format: str | None = None) -> None:
