@@ -87,6 +87,16 @@ print(json.dumps([m in sys.modules for m in ("av", "unitsel.synthesizer", "units
 """
 
 
+def test_outdir_is_made_in_a_folder_that_exists(tmp_path, capsys):
+    jobs = _write_jsonl(tmp_path / "jobs.jsonl", [{"name": "a", "text": "bin blue", "lang": "en"}])
+    corpus = tmp_path / "corpus"
+    corpus.mkdir()
+    missing = tmp_path / "typo" / "out"
+    assert main(["batch", str(jobs), "-c", str(corpus), "-o", str(missing)]) == 2
+    assert f"the folder {missing.parent} does not exist" in capsys.readouterr().err
+    assert not missing.parent.exists()
+
+
 def test_the_parent_imports_what_the_jobs_need_before_the_workers_fork(small_grid_corpus,
                                                                        tmp_path):
     """PyAV, the alignment readers and the front end of each text job's language (a job

@@ -64,8 +64,9 @@ def _check(args: argparse.Namespace) -> Path:
     if outdir.exists() and not outdir.is_dir():
         raise UnitselError(f"{outdir} is not a folder; -o names the folder for the videos")
     parent = outdir if outdir.exists() else outdir.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
+    if not parent.is_dir():  # as for every output: its folder must exist (README Conventions)
+        raise UnitselError(f"{outdir}: the folder {parent} does not exist; create it or give "
+                           "another OUTDIR")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise UnitselError(f"{outdir}: the folder {parent} is not writable")
     return outdir
