@@ -24,6 +24,7 @@ from unitsel.face.canonical import (
     apply_transform,
     lip_measurements,
     lower_face_masks,
+    recording_downscale,
     source_pixels_per_unit,
     to_canonical_transform,
     warp_to_patch,
@@ -160,6 +161,8 @@ def _measure(reader: VideoReader, progress: Any, models: FaceModels | None,
     waiting: dict[int, np.ndarray] = {}  # colour frames whose smoothed landmarks are not final
     ready: list[tuple[int, np.ndarray]] = []  # frames with final landmarks, awaiting a batch
 
+    cut: list[bool] = []  # the recording's cut, decided on its first batch
+
     def cut_patches() -> None:
         """Pose and patch of the ready frames (one vectorised pose fit per batch)."""
         if not ready:
@@ -169,9 +172,12 @@ def _measure(reader: VideoReader, progress: Any, models: FaceModels | None,
         to_canonical = to_canonical_transform(batch)
         frames.landmarks[indices] = batch
         frames.to_canonical[indices] = to_canonical
-        for index, to_patch in zip(indices, geometry.image_to_patch(to_canonical),
-                                   strict=True):
-            frames.patches[index] = warp_to_patch(waiting.pop(index), to_patch, geometry)
+        to_patches = geometry.image_to_patch(to_canonical)
+        if not cut:  # one cut for every frame: no switching as the face's size hovers
+            cut.append(recording_downscale(to_patches))
+        for index, to_patch in zip(indices, to_patches, strict=True):
+            frames.patches[index] = warp_to_patch(waiting.pop(index), to_patch, geometry,
+                                                  cut[0])
         ready.clear()
 
     def finish(done: list) -> None:

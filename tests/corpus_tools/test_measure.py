@@ -302,6 +302,26 @@ def test_patch_cut_is_lanczos_unless_the_patch_is_coarser_than_the_frame(grid_fr
         assert np.array_equal(cut, expected) and not np.array_equal(cut, other)
 
 
+def test_a_face_hovering_at_the_patch_resolution_is_cut_one_way_throughout(grid_frames):
+    """Frame by frame the cut would switch between Lanczos and bicubic as the face's size
+    crosses the patch's (0.3 grey levels and ~7 % of the mouth's detail apart); a recording
+    takes one cut, the one most of its frames would (frames without a face left out)."""
+    frame = grid_frames[10]
+    geometry = canonical.LOWER_FACE.with_pixels_per_unit(canonical.MAX_PIXELS_PER_UNIT)
+    centre = np.array([[1.0, 0.0, -180.0], [0.0, 1.0, -170.0]])
+    sizes = canonical.MAX_PIXELS_PER_UNIT * np.array([0.99, 1.01, 0.98, 1.02, 1.01])
+    to_patches = np.stack([geometry.image_to_patch(centre / size) for size in sizes])
+    assert canonical.is_downscale(to_patches).tolist() == [False, True, False, True, True]
+    lost = np.full((1, 2, 3), np.nan)
+    assert canonical.recording_downscale(np.concatenate([to_patches, lost, lost, lost]))
+    assert not canonical.recording_downscale(to_patches[:3])
+    for to_patch in to_patches:
+        cut = canonical.warp_to_patch(frame, to_patch, geometry, downscale=True)
+        assert np.array_equal(cut, cv2.warpAffine(frame, to_patch, geometry.size,
+                                                  flags=cv2.INTER_CUBIC,
+                                                  borderMode=cv2.BORDER_REPLICATE))
+
+
 def test_mask_is_bounded_by_the_jaw():
     geometry = canonical.LOWER_FACE
     mask = canonical.lower_face_mask(canonical.MEAN_SHAPE)

@@ -332,7 +332,7 @@ def patch_geometry(geometry: PatchGeometry = LOWER_FACE) -> dict:
 
 
 def warp_patch(frame: np.ndarray, to_canonical: np.ndarray,
-               geometry: PatchGeometry = LOWER_FACE) -> np.ndarray:
+               geometry: PatchGeometry = LOWER_FACE, downscale: bool | None = None) -> np.ndarray:
     """The canonical lower-face patch of one frame.
 
     Parameters
@@ -341,14 +341,18 @@ def warp_patch(frame: np.ndarray, to_canonical: np.ndarray,
         The RGB frame.
     to_canonical : ndarray, shape (2, 3)
         The frame's image → canonical transform.
+    downscale : bool, optional
+        Cut with :data:`DOWNSCALE_CUT_INTERPOLATION`; by default when this frame's patch is
+        coarser than the frame (:func:`is_downscale`). A recording decides once for all its
+        frames (:func:`recording_downscale`).
 
     Returns
     -------
     ndarray, shape (geometry.height, geometry.width, 3), uint8
-        :data:`CUT_INTERPOLATION` (or, for a patch coarser than the frame,
-        :data:`DOWNSCALE_CUT_INTERPOLATION`) warp; pixels outside the frame repeat its border.
+        :data:`CUT_INTERPOLATION` (or :data:`DOWNSCALE_CUT_INTERPOLATION`) warp; pixels
+        outside the frame repeat its border.
     """
-    return warp_to_patch(frame, geometry.image_to_patch(to_canonical), geometry)
+    return warp_to_patch(frame, geometry.image_to_patch(to_canonical), geometry, downscale)
 
 
 CUT_INTERPOLATION = 4
@@ -362,17 +366,37 @@ frames shown (``benchmarks.measuring.source_sharpness``, 2 held-out and 2 corpus
 1.10, 1.03, 1.08, 0.97 with Lanczos and 1.16, 1.04, 1.12, 1.04 with it; the stored patches'
 own mouth Laplacian variance 9 % lower (an area pre-scale before the warp cost 46 % of it, and
 up to 0.05 of the rendered ratios). Patches at or above their frame's resolution (GRID, the
-demo) are cut with Lanczos as before."""
+demo) are cut with Lanczos as before. The choice is made once per recording
+(:func:`recording_downscale`): at the switch the two differ by 0.3 grey levels on average and
+the bicubic cut has 6-8 % less of the mouth's Laplacian variance (a GRID mouth at 0.995 and
+1.005 times its size), which a face whose size hovers at the patch's resolution would show as
+a shimmer if frames switched one by one."""
+
+
+def is_downscale(image_to_patch: np.ndarray) -> np.ndarray:
+    """Whether each image → patch matrix, shape (..., 2, 3), makes the patch coarser than the
+    frame (its linear part shrinks areas)."""
+    linear = np.asarray(image_to_patch, dtype=np.float64)[..., :2, :2]
+    return np.abs(np.linalg.det(linear)) < 1.0
+
+
+def recording_downscale(image_to_patch: np.ndarray) -> bool:
+    """One cut for a whole recording, from its frames' matrices (shape (n, 2, 3); frames
+    without a face, NaN, left out): the downscaling cut when most of them shrink."""
+    matrices = np.asarray(image_to_patch, dtype=np.float64).reshape(-1, 2, 3)
+    matrices = matrices[np.isfinite(matrices).all(axis=(1, 2))]
+    return bool(len(matrices)) and bool(np.mean(is_downscale(matrices)) > 0.5)
 
 
 def warp_to_patch(frame: np.ndarray, image_to_patch: np.ndarray,
-                  geometry: PatchGeometry = LOWER_FACE) -> np.ndarray:
+                  geometry: PatchGeometry = LOWER_FACE,
+                  downscale: bool | None = None) -> np.ndarray:
     """:func:`warp_patch` given the image → patch matrix (``geometry.image_to_patch``):
     Lanczos, or bicubic when the patch is coarser than the frame (module docstring)."""
     import cv2
 
-    linear = np.asarray(image_to_patch, dtype=np.float64)[:2, :2]
-    downscale = abs(linear[0, 0] * linear[1, 1] - linear[0, 1] * linear[1, 0]) < 1.0
+    if downscale is None:
+        downscale = bool(is_downscale(image_to_patch))
     flags = DOWNSCALE_CUT_INTERPOLATION if downscale else CUT_INTERPOLATION
     return cv2.warpAffine(frame, image_to_patch, geometry.size, flags=flags,
                           borderMode=cv2.BORDER_REPLICATE)

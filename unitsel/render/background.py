@@ -47,6 +47,7 @@ from unitsel.face.canonical import (
     PatchGeometry,
     apply_transform,
     invert_transform,
+    recording_downscale,
     to_canonical_transform,
     warp_patch,
 )
@@ -363,8 +364,10 @@ def file_background(path: str | Path, fps: float,
     transforms = to_canonical_transform(landmarks)
     canonical = apply_transform(transforms, landmarks)
 
+    downscale = recording_downscale(geometry.image_to_patch(transforms))  # one cut throughout
+
     def patch(j: int, frame: np.ndarray) -> np.ndarray:
-        return warp_patch(frame, transforms[j], geometry)
+        return warp_patch(frame, transforms[j], geometry, downscale)
 
     kind = "photo" if length == 1 and path.suffix.lower() in IMAGE_SUFFIXES else "video"
     return BackgroundTrack(f"{path.name} ({kind})", float(fps), source_fps, length, width,
