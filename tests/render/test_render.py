@@ -173,6 +173,33 @@ def test_join_windows_lean_into_the_softer_unit():
     np.testing.assert_allclose(soft_then_hard.weights.sum(axis=1), 1.0)
 
 
+def test_a_hard_unit_shorter_than_a_frame_is_shown():
+    """espeak-ng's /b/ of "red ball": 29 ms between two 25 fps frame centres (0.98 and 1.02 s).
+    It takes the frame centre nearest its middle from the vowel after it and shows its clip at
+    full weight; a soft unit that short is left between the frames."""
+    from unitsel.render.timewarp import HARD_UNIT, time_warp, visible_times
+
+    starts, ends = np.array([0.0, 0.878, 0.987, 1.016]), np.array([0.878, 0.987, 1.016, 1.4])
+    hardness = np.array([0.1, 0.3, 0.9, 0.4])
+    shown_starts, shown_ends = visible_times(starts, ends, 25, hardness)
+    np.testing.assert_allclose(shown_starts, [0.0, 0.878, 0.987, 1.03])
+    np.testing.assert_allclose(shown_ends[:-1], shown_starts[1:])
+    clips = clip_times([0, 100, 200, 300], [22, 3, 1, 10], [0.0, 3.0, 6.0, 9.0])
+    warp = time_warp(starts, ends, clips, [0, 1, 2, 3], 35, 25, morph_frames=2,
+                     hardness=hardness)
+    assert warp.units[25] == 2 and run_weights(warp, 2)[25] == pytest.approx(1.0)
+    np.testing.assert_allclose(warp.weights.sum(axis=1), 1.0)
+    unseen = time_warp(starts, ends, clips, [0, 1, 2, 3], 35, 25, morph_frames=2,
+                       hardness=np.where(hardness > HARD_UNIT, 0.5, hardness))
+    assert 2 not in unseen.units and run_weights(unseen, 2).max() < 1.0
+    # a hard neighbour keeps its only frame centre: two short closures side by side
+    pair = ([0.0, 0.985, 1.015, 1.05], [0.985, 1.015, 1.05, 1.4])
+    both = visible_times(*pair, 25, np.array([0.1, 0.9, 0.9, 0.1]))
+    np.testing.assert_allclose(both[0], pair[0])
+    soft_after = visible_times(*pair, 25, np.array([0.1, 0.9, 0.3, 0.1]))
+    np.testing.assert_allclose(soft_after[0], [0.0, 0.985, 1.03, 1.05])
+
+
 # --- morph -------------------------------------------------------------------------------------
 
 

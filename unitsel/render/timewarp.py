@@ -30,6 +30,12 @@ not cross-dissolved away"):
   what a short run cannot take moves to the other side of the join where that has room (a
   hard unit there still keeps one of its frames unblended), so the join stays as slow as the
   window allows.
+
+A hard unit shorter than a frame may hold no output frame centre at all (espeak-ng gives the
+/b/ of *red ball* 29 ms, between two 25 fps frame centres), and would then not be shown: the
+lips would not close. So the picture's unit times (:func:`visible_times`) let every hard unit
+that holds no frame centre take the one nearest its middle from its neighbour (unless that
+neighbour is a hard unit the frame is the only one of); the sound keeps the utterance's times.
 """
 
 from __future__ import annotations
@@ -137,6 +143,38 @@ def join_windows(boundaries: np.ndarray, n_frames: int, morph_frames: float,
     return before, after
 
 
+def visible_times(starts: np.ndarray, ends: np.ndarray, fps: float,
+                  hardness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit times for the picture (module docstring): every unit with ``hardness >=``
+    :data:`HARD_UNIT` that holds no frame centre ``(k + 0.5) / fps`` is widened to hold the one
+    nearest its middle, with a quarter of a frame to spare, taking the time from the neighbour
+    on that side; a neighbour that is hard itself keeps its only frame centre. Units are
+    contiguous (each starts where the one before ends)."""
+    starts = np.array(starts, dtype=np.float64)
+    ends = np.array(ends, dtype=np.float64)
+    hard = np.asarray(hardness, dtype=np.float64) >= HARD_UNIT
+    spare = 0.25 / fps
+
+    def centres_in(a: float, b: float) -> int:  # frame centres in [a, b)
+        return max(0, int(np.ceil(b * fps - 0.5)) - int(np.ceil(a * fps - 0.5)))
+
+    for i in np.flatnonzero(hard):
+        if centres_in(starts[i], ends[i]) or ends[i] <= starts[i]:
+            continue
+        centre = (np.floor((starts[i] + ends[i]) / 2 * fps) + 0.5) / fps
+        if centre >= ends[i] and i + 1 < len(starts):
+            j, edge = i + 1, centre + spare
+            if edge >= ends[j] or (hard[j] and not centres_in(edge, ends[j])):
+                continue
+            ends[i] = starts[j] = edge
+        elif centre < starts[i] and i > 0:
+            j, edge = i - 1, centre - spare
+            if edge <= starts[j] or (hard[j] and not centres_in(starts[j], edge)):
+                continue
+            starts[i] = ends[j] = edge
+    return starts, ends
+
+
 @dataclass(frozen=True)
 class TimeWarp:
     """Which corpus frames make each output frame, and with what weight.
@@ -204,7 +242,8 @@ def time_warp(
         unequally by :func:`join_windows` when ``hardness`` is given.
     hardness : ndarray, shape (N,), optional
         Hardness of each target unit (DESIGN.md §4): the morph window of a join leans into the
-        softer side. Default: every join symmetric.
+        softer side, and a hard unit shorter than a frame is shown (:func:`visible_times`).
+        Default: every join symmetric, the utterance's times as they are.
 
     Returns
     -------
@@ -217,6 +256,8 @@ def time_warp(
         raise ValueError("time_warp needs at least one target unit")
     if morph_frames < 0:
         raise ValueError(f"morph_frames must be >= 0, got {morph_frames}")
+    if hardness is not None:
+        starts, ends = visible_times(starts, ends, fps, hardness)
     times = frame_centres(n_frames, fps)
     centres = times * fps  # frame centres in frames: k + 0.5
     run_starts = np.flatnonzero(np.r_[True, run_of_unit[1:] != run_of_unit[:-1]])
@@ -284,4 +325,5 @@ def time_warp(
                     join_frames=joins.astype(np.int64))
 
 
-__all__ = ["HARD_UNIT", "MAX_LAYERS", "TimeWarp", "join_ramp", "join_windows", "time_warp"]
+__all__ = ["HARD_UNIT", "MAX_LAYERS", "TimeWarp", "join_ramp", "join_windows", "time_warp",
+           "visible_times"]
