@@ -177,11 +177,13 @@ def test_a_hard_unit_shorter_than_a_frame_is_shown():
     """espeak-ng's /b/ of "red ball": 29 ms between two 25 fps frame centres (0.98 and 1.02 s).
     It takes the frame centre nearest its middle from the vowel after it and shows its clip at
     full weight; a soft unit that short is left between the frames."""
-    from unitsel.render.timewarp import HARD_UNIT, time_warp, visible_times
+    from unitsel.corpus.clips import visible_times
+    from unitsel.render.timewarp import time_warp
+    from unitsel.select.hardness import HARD_UNIT
 
     starts, ends = np.array([0.0, 0.878, 0.987, 1.016]), np.array([0.878, 0.987, 1.016, 1.4])
     hardness = np.array([0.1, 0.3, 0.9, 0.4])
-    shown_starts, shown_ends = visible_times(starts, ends, 25, hardness)
+    shown_starts, shown_ends = visible_times(starts, ends, 25, hardness >= HARD_UNIT)
     np.testing.assert_allclose(shown_starts, [0.0, 0.878, 0.987, 1.03])
     np.testing.assert_allclose(shown_ends[:-1], shown_starts[1:])
     clips = clip_times([0, 100, 200, 300], [22, 3, 1, 10], [0.0, 3.0, 6.0, 9.0])
@@ -194,9 +196,9 @@ def test_a_hard_unit_shorter_than_a_frame_is_shown():
     assert 2 not in unseen.units and run_weights(unseen, 2).max() < 1.0
     # a hard neighbour keeps its only frame centre: two short closures side by side
     pair = ([0.0, 0.985, 1.015, 1.05], [0.985, 1.015, 1.05, 1.4])
-    both = visible_times(*pair, 25, np.array([0.1, 0.9, 0.9, 0.1]))
+    both = visible_times(*pair, 25, np.array([False, True, True, False]))
     np.testing.assert_allclose(both[0], pair[0])
-    soft_after = visible_times(*pair, 25, np.array([0.1, 0.9, 0.3, 0.1]))
+    soft_after = visible_times(*pair, 25, np.array([False, True, False, False]))
     np.testing.assert_allclose(soft_after[0], [0.0, 0.985, 1.03, 1.05])
 
 

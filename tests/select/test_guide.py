@@ -48,7 +48,7 @@ def test_tg_is_the_mean_normalised_distance_to_the_guide(corpus):
     width_span = ranges.width_max - ranges.width_min
     lips = corpus.lips
     checked = 0
-    for n, unit in enumerate(lattice.utterance.units):
+    for n in range(len(lattice.utterance.units)):
         frames = np.flatnonzero(track.units == n)
         lo, hi = lattice.lattice.offsets[n], lattice.lattice.offsets[n + 1]
         ids = lattice.unit_ids[lo:hi]
@@ -58,8 +58,8 @@ def test_tg_is_the_mean_normalised_distance_to_the_guide(corpus):
             continue
         for k in (0, len(ids) // 2, len(ids) - 1):
             clips = ClipTimes.from_corpus(corpus, ids[k:k + 1])
-            within = nearest_source_frames(track.times[frames], np.array([unit.start]),
-                                           np.array([unit.end]), clips,
+            within = nearest_source_frames(track.times[frames], track.starts[n:n + 1],
+                                           track.ends[n:n + 1], clips,
                                            np.zeros(frames.size, dtype=np.int64))
             rows = clips.rows[0] + within
             expected = np.nanmean(
@@ -68,6 +68,36 @@ def test_tg_is_the_mean_normalised_distance_to_the_guide(corpus):
             assert tg[k] == pytest.approx(expected, rel=1e-9, abs=1e-12)
             checked += 1
     assert checked > 10
+
+
+def test_a_hard_unit_shorter_than_a_frame_is_guided_on_the_frame_the_renderer_gives_it(corpus):
+    """A bilabial squeezed to 29 ms between two frame centres takes a frame in the picture
+    (unitsel.corpus.clips.visible_times); the guide maps the frames the same way, so TG judges
+    the frame that will show the closure."""
+    from dataclasses import replace
+
+    from unitsel.render.timewarp import time_warp
+    from unitsel.select.hardness import corpus_hardness
+
+    utterance = utterance_of("bgit5s")
+    units = list(utterance.units)
+    k = next(i for i, u in enumerate(units) if u.label in ("B", "P", "M") and i > 0)
+    start = (np.floor(units[k].start * 25) + 0.5) / 25 + 0.005
+    units[k - 1] = replace(units[k - 1], end=start)
+    units[k] = replace(units[k], start=start, end=start + 0.029)
+    units[k + 1] = replace(units[k + 1], start=start + 0.029)
+    squeezed = replace(utterance, units=tuple(units))
+    lattice = build_lattice(corpus, squeezed)
+    track = lattice.guide_track
+    assert np.count_nonzero(track.units == k) == 1
+    hardness = corpus_hardness(corpus)
+    warp = time_warp([u.start for u in units], [u.end for u in units],
+                     ClipTimes.from_corpus(corpus, np.zeros(len(units), dtype=np.int64)),
+                     np.arange(len(units)), len(track.times), 25, morph_frames=2,
+                     hardness=np.array([hardness.get(u.label, 0.5) for u in units]))
+    np.testing.assert_array_equal(warp.units, track.units)
+    column = lattice.lattice.guide[lattice.lattice.offsets[k]:lattice.lattice.offsets[k + 1]]
+    assert column.max() > 0  # judged, not TG = 0 for every candidate
 
 
 def test_a_large_beta_follows_the_guide(corpus):

@@ -18,6 +18,13 @@ Time-warp (nearest frame)
     Nearest, not a linear blend of two frames: a blend of two different mouth images is a
     double exposure (two sets of lips, teeth half there), whereas repeating or skipping a frame
     is invisible at the corpus frame rate, which is the default output rate.
+
+Units shorter than a frame
+    A unit may hold no frame centre (espeak-ng's 29 ms /b/ of *red ball* lies between the
+    25 fps centres 0.98 and 1.02 s) and is then not shown. For the picture and its guide, a
+    *hard* unit (one that dictates the mouth: a closure, a rounding; the caller says which)
+    takes the frame centre nearest its middle from its neighbour (:func:`visible_times`); the
+    sound keeps the utterance's times.
 """
 
 from __future__ import annotations
@@ -43,6 +50,37 @@ def units_of_frames(times: np.ndarray, starts: np.ndarray) -> np.ndarray:
     """Index of the target unit each time falls in (module docstring), shape like ``times``."""
     index = np.searchsorted(np.asarray(starts, dtype=np.float64), times, side="right") - 1
     return np.clip(index, 0, len(starts) - 1)
+
+
+def visible_times(starts: np.ndarray, ends: np.ndarray, fps: float,
+                  hard: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit times for the picture (module docstring): every ``hard`` unit that holds no frame
+    centre ``(k + 0.5) / fps`` is widened to hold the one nearest its middle, with a quarter of
+    a frame to spare, taking the time from the neighbour on that side; a hard neighbour keeps
+    its only frame centre. Units are contiguous (each starts where the one before ends)."""
+    starts = np.array(starts, dtype=np.float64)
+    ends = np.array(ends, dtype=np.float64)
+    hard = np.asarray(hard, dtype=bool)
+    spare = 0.25 / fps
+
+    def centres_in(a: float, b: float) -> int:  # frame centres in [a, b)
+        return max(0, int(np.ceil(b * fps - 0.5)) - int(np.ceil(a * fps - 0.5)))
+
+    for i in np.flatnonzero(hard):
+        if centres_in(starts[i], ends[i]) or ends[i] <= starts[i]:
+            continue
+        centre = (np.floor((starts[i] + ends[i]) / 2 * fps) + 0.5) / fps
+        if centre >= ends[i] and i + 1 < len(starts):
+            j, edge = i + 1, centre + spare
+            if edge >= ends[j] or (hard[j] and not centres_in(edge, ends[j])):
+                continue
+            ends[i] = starts[j] = edge
+        elif centre < starts[i] and i > 0:
+            j, edge = i - 1, centre - spare
+            if edge <= starts[j] or (hard[j] and not centres_in(starts[j], edge)):
+                continue
+            starts[i] = ends[j] = edge
+    return starts, ends
 
 
 def nearest_source_frames(times: np.ndarray, starts: np.ndarray, ends: np.ndarray,
@@ -123,4 +161,4 @@ class ClipTimes:
 
 
 __all__ = ["ClipTimes", "frame_centres", "nearest_source_frames", "output_frame_count",
-           "units_of_frames"]
+           "units_of_frames", "visible_times"]

@@ -33,9 +33,11 @@ not cross-dissolved away"):
 
 A hard unit shorter than a frame may hold no output frame centre at all (espeak-ng gives the
 /b/ of *red ball* 29 ms, between two 25 fps frame centres), and would then not be shown: the
-lips would not close. So the picture's unit times (:func:`visible_times`) let every hard unit
-that holds no frame centre take the one nearest its middle from its neighbour (unless that
-neighbour is a hard unit the frame is the only one of); the sound keeps the utterance's times.
+lips would not close. So the picture's unit times
+(:func:`unitsel.corpus.clips.visible_times`, which the selection's guide uses too) let every
+hard unit that holds no frame centre take the one nearest its middle from its neighbour
+(unless that neighbour is a hard unit the frame is the only one of); the sound keeps the
+utterance's times.
 """
 
 from __future__ import annotations
@@ -44,15 +46,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from unitsel.corpus.clips import ClipTimes, frame_centres, nearest_source_frames, units_of_frames
+from unitsel.corpus.clips import (
+    ClipTimes,
+    frame_centres,
+    nearest_source_frames,
+    units_of_frames,
+    visible_times,
+)
+from unitsel.select.hardness import HARD_UNIT
 
 MAX_LAYERS = 4
 """At most this many runs are blended in one frame (more only with runs shorter than a frame
 inside a morph window; the lightest are dropped and the rest renormalised)."""
-
-HARD_UNIT = 0.6
-"""Hardness from which a unit dictates the mouth (the default bilabials, labiodentals and
-rounded vowels, DESIGN.md §4): a run holding one keeps a frame unblended by the join morph."""
 
 
 def join_ramp(x: np.ndarray, before: float, after: float | None = None) -> np.ndarray:
@@ -143,38 +148,6 @@ def join_windows(boundaries: np.ndarray, n_frames: int, morph_frames: float,
     return before, after
 
 
-def visible_times(starts: np.ndarray, ends: np.ndarray, fps: float,
-                  hardness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit times for the picture (module docstring): every unit with ``hardness >=``
-    :data:`HARD_UNIT` that holds no frame centre ``(k + 0.5) / fps`` is widened to hold the one
-    nearest its middle, with a quarter of a frame to spare, taking the time from the neighbour
-    on that side; a neighbour that is hard itself keeps its only frame centre. Units are
-    contiguous (each starts where the one before ends)."""
-    starts = np.array(starts, dtype=np.float64)
-    ends = np.array(ends, dtype=np.float64)
-    hard = np.asarray(hardness, dtype=np.float64) >= HARD_UNIT
-    spare = 0.25 / fps
-
-    def centres_in(a: float, b: float) -> int:  # frame centres in [a, b)
-        return max(0, int(np.ceil(b * fps - 0.5)) - int(np.ceil(a * fps - 0.5)))
-
-    for i in np.flatnonzero(hard):
-        if centres_in(starts[i], ends[i]) or ends[i] <= starts[i]:
-            continue
-        centre = (np.floor((starts[i] + ends[i]) / 2 * fps) + 0.5) / fps
-        if centre >= ends[i] and i + 1 < len(starts):
-            j, edge = i + 1, centre + spare
-            if edge >= ends[j] or (hard[j] and not centres_in(edge, ends[j])):
-                continue
-            ends[i] = starts[j] = edge
-        elif centre < starts[i] and i > 0:
-            j, edge = i - 1, centre - spare
-            if edge <= starts[j] or (hard[j] and not centres_in(starts[j], edge)):
-                continue
-            starts[i] = ends[j] = edge
-    return starts, ends
-
-
 @dataclass(frozen=True)
 class TimeWarp:
     """Which corpus frames make each output frame, and with what weight.
@@ -242,7 +215,8 @@ def time_warp(
         unequally by :func:`join_windows` when ``hardness`` is given.
     hardness : ndarray, shape (N,), optional
         Hardness of each target unit (DESIGN.md §4): the morph window of a join leans into the
-        softer side, and a hard unit shorter than a frame is shown (:func:`visible_times`).
+        softer side, and a hard unit shorter than a frame is shown
+        (:func:`~unitsel.corpus.clips.visible_times`).
         Default: every join symmetric, the utterance's times as they are.
 
     Returns
@@ -257,7 +231,7 @@ def time_warp(
     if morph_frames < 0:
         raise ValueError(f"morph_frames must be >= 0, got {morph_frames}")
     if hardness is not None:
-        starts, ends = visible_times(starts, ends, fps, hardness)
+        starts, ends = visible_times(starts, ends, fps, np.asarray(hardness) >= HARD_UNIT)
     times = frame_centres(n_frames, fps)
     centres = times * fps  # frame centres in frames: k + 0.5
     run_starts = np.flatnonzero(np.r_[True, run_of_unit[1:] != run_of_unit[:-1]])
@@ -325,5 +299,4 @@ def time_warp(
                     join_frames=joins.astype(np.int64))
 
 
-__all__ = ["HARD_UNIT", "MAX_LAYERS", "TimeWarp", "join_ramp", "join_windows", "time_warp",
-           "visible_times"]
+__all__ = ["MAX_LAYERS", "TimeWarp", "join_ramp", "join_windows", "time_warp"]

@@ -28,7 +28,9 @@ Cost
     ``|H_j(w(t)) - H_g(t)| / (max H - min H) + |W_j(w(t)) - W_g(t)| / (max W - min W)`` with
     ``w`` the time-warp the renderer applies (:func:`unitsel.corpus.clips.nearest_source_frames`)
     and the ranges of SD; H is the inner-lip height and W the lip width, the measures SD joins on.
-    A unit that holds no output frame centre has TG = 0 for every candidate; a frame whose
+    A unit that holds no output frame centre (a soft one shorter than a frame; a hard one takes
+    a frame as the renderer gives it, :func:`~unitsel.corpus.clips.visible_times`) has TG = 0
+    for every candidate; a frame whose
     candidate or guide value is unknown (face lost) is left out of the mean (TG = 0 when none
     is left).
 """
@@ -40,7 +42,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from unitsel.corpus.clips import ClipTimes, frame_centres, nearest_source_frames, units_of_frames
+from unitsel.corpus.clips import (
+    ClipTimes,
+    frame_centres,
+    nearest_source_frames,
+    units_of_frames,
+    visible_times,
+)
 from unitsel.select.costs import ShapeRanges
 
 GUIDE_BINS = 8
@@ -73,12 +81,17 @@ class GuideTrack:
         The target unit each output frame belongs to.
     times : ndarray, shape (F,)
         The instant each output frame shows (s).
+    starts, ends : ndarray, shape (N,)
+        The target units' times the frames were mapped with: the picture's
+        (:func:`~unitsel.corpus.clips.visible_times`), as the renderer maps them.
     """
 
     height: np.ndarray
     width: np.ndarray
     units: np.ndarray
     times: np.ndarray
+    starts: np.ndarray
+    ends: np.ndarray
 
 
 def clip_tracks(corpus, bins: int = GUIDE_BINS) -> np.ndarray:
@@ -129,11 +142,16 @@ class TrajectoryGuide:
         self._phases = (np.arange(self.bins) + 0.5) / self.bins
 
     def predict(self, starts: np.ndarray, ends: np.ndarray, candidates: Sequence[np.ndarray],
-                visual: Sequence[np.ndarray], n_frames: int, fps: float) -> GuideTrack:
+                visual: Sequence[np.ndarray], n_frames: int, fps: float,
+                hard: np.ndarray | None = None) -> GuideTrack:
         """The guide for target units ``[starts, ends)`` whose lattice columns hold the corpus
-        clips ``candidates[i]`` with visual distances ``visual[i]``."""
+        clips ``candidates[i]`` with visual distances ``visual[i]``; ``hard`` units (hardness
+        at least :data:`~unitsel.select.hardness.HARD_UNIT`) shorter than a frame get one as
+        the renderer gives it (:func:`~unitsel.corpus.clips.visible_times`)."""
         starts = np.asarray(starts, dtype=np.float64)
         ends = np.asarray(ends, dtype=np.float64)
+        if hard is not None:
+            starts, ends = visible_times(starts, ends, fps, hard)
         times = frame_centres(n_frames, fps)
         units = units_of_frames(times, starts)
         span = np.maximum(ends - starts, 1e-9)
@@ -162,12 +180,12 @@ class TrajectoryGuide:
         if self.contrast != 1.0:
             height = _stretched(height, self.contrast)
             width = _stretched(width, self.contrast)
-        return GuideTrack(height, width, units, times)
+        return GuideTrack(height, width, units, times, starts, ends)
 
-    def distances(self, guide: GuideTrack, unit: int, start: float, end: float,
-                  ids: np.ndarray) -> np.ndarray:
-        """TG of the clips ``ids`` for target unit ``unit`` (``[start, end)``), shape (K,)."""
+    def distances(self, guide: GuideTrack, unit: int, ids: np.ndarray) -> np.ndarray:
+        """TG of the clips ``ids`` for target unit ``unit``, shape (K,)."""
         ids = np.asarray(ids, dtype=np.int64)
+        start, end = float(guide.starts[unit]), float(guide.ends[unit])
         frames = np.flatnonzero(guide.units == unit)
         if not frames.size or not ids.size:
             return np.zeros(ids.size)

@@ -26,6 +26,12 @@ from unitsel.text.inventory import get_language
 
 _FORMAT_HARDNESS = "unitsel.hardness"
 
+HARD_UNIT = 0.6
+"""Hardness from which a unit dictates the mouth (the default bilabials, labiodentals and
+rounded vowels, DESIGN.md §4): the renderer's join morph leaves a run holding one a frame
+unblended (:mod:`unitsel.render.timewarp`), and one shorter than a frame still gets a frame
+(:func:`unitsel.corpus.clips.visible_times`, the renderer's and the guide's)."""
+
 
 def default_hardness(language: str) -> dict[str, float]:
     """The inventory's default hardness H(u) of every unit (``UnitInfo.hardness``)."""
@@ -202,4 +208,4 @@ def corpus_hardness(corpus) -> Hardness:
     return decode_stat(corpus, "hardness", Hardness.from_dict)
 
 
-__all__ = ["Hardness", "corpus_hardness", "default_hardness", "estimate_hardness"]
+__all__ = ["HARD_UNIT", "Hardness", "corpus_hardness", "default_hardness", "estimate_hardness"]

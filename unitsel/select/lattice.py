@@ -71,7 +71,7 @@ from unitsel.select.guide import (
     GuideTrack,
     TrajectoryGuide,
 )
-from unitsel.select.hardness import Hardness, corpus_hardness
+from unitsel.select.hardness import HARD_UNIT, Hardness, corpus_hardness
 from unitsel.select.selection import Run, SelectedUnit, Selection
 from unitsel.select.viterbi import Lattice, LatticeColumn, SearchResult, search
 from unitsel.text.inventory import get_language
@@ -347,12 +347,11 @@ class SelectionLattice:
         if height.shape != own.height.shape or width.shape != own.width.shape:
             raise ValueError(f"a track of {height.shape} / {width.shape} frames for a guide of "
                              f"{own.height.shape}")
-        track = GuideTrack(np.where(np.isfinite(height), height, own.height),
-                           np.where(np.isfinite(width), width, own.width), own.units, own.times)
+        track = replace(own, height=np.where(np.isfinite(height), height, own.height),
+                        width=np.where(np.isfinite(width), width, own.width))
         offsets = self.lattice.offsets
-        distances = [self.guide.distances(track, n, unit.start, unit.end,
-                                          self.unit_ids[offsets[n]:offsets[n + 1]])
-                     for n, unit in enumerate(self.utterance.units)]
+        distances = [self.guide.distances(track, n, self.unit_ids[offsets[n]:offsets[n + 1]])
+                     for n in range(len(self.utterance.units))]
         return replace(self, lattice=replace(self.lattice, guide=np.concatenate(distances)),
                        guide_track=track)
 
@@ -458,9 +457,11 @@ def build_lattice(
                               tables.hardness) for n, pool in enumerate(column_pools)]
     guide = TrajectoryGuide(corpus, tau=guide_tau, contrast=guide_contrast,
                             duration_scale=guide_duration_scale)
+    hard = np.array([hardness_values.get(u.label, 0.0) >= HARD_UNIT for u in utterance.units])
     guide_track = guide.predict(
         [u.start for u in utterance.units], [u.end for u in utterance.units],
-        [pool.ids for pool in column_pools], visual, output_frame_count(utterance.end, fps), fps)
+        [pool.ids for pool in column_pools], visual, output_frame_count(utterance.end, fps), fps,
+        hard)
     lattice, ids, cand_labels = _lattice_of(column_pools, utterance, tables, target_durations,
                                             guide, guide_track, visual)
     return SelectionLattice(
@@ -505,7 +506,7 @@ def _lattice_of(pools: Sequence[_Pool], utterance: Utterance, tables: CostTables
             duration=duration_mismatch(pool.durations, float(target_durations[n])),
             backoff=backoff_distance(target, pool.labels, tables.distance_matrix),
             guide=None if guide is None or guide_track is None else guide.distances(
-                guide_track, n, unit.start, unit.end, pool.ids),
+                guide_track, n, pool.ids),
         ))
     return (Lattice.from_columns(columns),
             np.concatenate([pool.ids for pool in pools]).astype(np.int64),
