@@ -73,7 +73,8 @@ def real_tracks(corpus, names: set[str]) -> dict[str, tuple[np.ndarray, np.ndarr
 
 
 def planned_track(corpus, lattice, clips: np.ndarray, n_frames: int, fps: float):
-    """The chosen clips' inner height and width on every output frame (nearest-frame warp)."""
+    """The chosen clips' inner height and width on every output frame (nearest-frame warp,
+    with the unit times the guide and the renderer map frames with)."""
     from unitsel.corpus.clips import (
         ClipTimes,
         frame_centres,
@@ -81,9 +82,7 @@ def planned_track(corpus, lattice, clips: np.ndarray, n_frames: int, fps: float)
         units_of_frames,
     )
 
-    units = lattice.utterance.units
-    starts = np.array([u.start for u in units])
-    ends = np.array([u.end for u in units])
+    starts, ends = lattice.guide_track.starts, lattice.guide_track.ends
     times = frame_centres(n_frames, fps)
     unit = units_of_frames(times, starts)
     chosen = ClipTimes.from_corpus(corpus, clips)

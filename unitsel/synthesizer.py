@@ -165,7 +165,8 @@ class Synthesizer:
         Share each join's morph window between its two units by their softness, so a hard
         unit (a bilabial closure, a rounded vowel) keeps its frames
         (:func:`unitsel.render.timewarp.join_windows`); False: symmetric windows, each run
-        still keeping one frame unblended.
+        still keeping one frame unblended. Either way a hard unit shorter than a frame is
+        shown (:func:`unitsel.corpus.clips.visible_times`).
     """
 
     def __init__(
@@ -344,7 +345,7 @@ class Synthesizer:
             clips=ClipTimes.from_corpus(self.corpus, selection.clips),
             run_of_unit=np.array([u.run for u in selection.units]),
             n_frames=n_frames, fps=self.fps, morph_frames=self.morph_frames,
-            hardness=self._unit_hardness(selection) if self.lean_joins else None)
+            hardness=self._unit_hardness(selection), lean_joins=self.lean_joins)
 
     def _unit_hardness(self, selection: Selection) -> np.ndarray:
         """Hardness of each target unit (the corpus's, DESIGN.md §4) for the join windows."""

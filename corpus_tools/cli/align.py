@@ -106,12 +106,12 @@ def run_align(args: argparse.Namespace) -> int:
     letter_names = GRID_LETTER_NAMES if args.zed else None
     if args.zed and args.lang != "en":
         raise UnitselError("--zed is about English letter names; leave it out for --lang zh")
-    for out in outputs:
-        if not out.parent.exists():
-            if len(pairs) > 1:
-                out.parent.mkdir(parents=True, exist_ok=True)
-            else:
-                raise UnitselError(f"{out.parent}: no such folder for the output {out.name}")
+    for out in outputs:  # the output (a folder for several) is made in a folder that exists
+        folder = out.parent.parent if len(pairs) > 1 else out.parent
+        if not folder.is_dir():
+            raise UnitselError(f"{folder}: no such folder for the output "
+                               f"{out.parent.name if len(pairs) > 1 else out.name}")
+        out.parent.mkdir(exist_ok=True)
     utterances = align_many(pairs, args.lang, letter_names=letter_names,
                             adapt=not args.no_adapt)
     for (media, _), utterance, out in zip(pairs, utterances, outputs, strict=True):

@@ -379,8 +379,12 @@ def _run_report(args: argparse.Namespace) -> int:
     from corpus_tools.report import write_report
     from unitsel.corpus import Corpus
 
+    output = Path(args.output)
+    if not output.exists() and not output.parent.is_dir():  # README Conventions: outputs
+        raise UnitselError(f"{output}: the folder {output.parent} does not exist; create it "
+                           "or write the report elsewhere")
     with Corpus.open(args.corpus) as corpus:
-        written = write_report(corpus, Path(args.output), recordings=args.recording or None)
+        written = write_report(corpus, output, recordings=args.recording or None)
     for path in written:
         print(path)
     return 0

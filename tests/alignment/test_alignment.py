@@ -259,6 +259,12 @@ def test_an_alignment_read_in_the_wrong_language_says_which_it_reads_in(tmp_path
                        encoding="utf-8")
     with pytest.raises(AlignmentError, match="reads as English, not Mandarin: give --lang en"):
         read_alignment(english, "zh")
+    grid = tmp_path / "bbaf2n.align"
+    grid.write_text("0 1000 sil\n1000 5000 bin\n5000 9000 sil\n", encoding="utf-8")
+    with pytest.raises(AlignmentError) as caught:
+        read_alignment(grid, "zh")
+    assert "GRID alignments are English" in str(caught.value)
+    assert "reads as" not in str(caught.value)  # said once, by the format
     bad = tmp_path / "neither.TextGrid"
     bad.write_text(short_textgrid([("phones", [(0.0, 1.0, "q9")])]), encoding="utf-8")
     with pytest.raises(AlignmentError) as caught:

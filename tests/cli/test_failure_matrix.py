@@ -345,6 +345,9 @@ def test_build_mistakes(capsys, files, tmp_path):
         (("info", f["emptydir"]), "not a unitsel corpus"),
         (("info", tmp_path / "none.corpus"), "no such corpus"),
         (("report", tmp_path / "none.corpus", "-o", tmp_path / "r"), "no such corpus"),
+        (("report", tmp_path / "none.corpus", "-o", tmp_path / "no" / "r"), "does not exist"),
+        (("align", f["zero.mp4"], f["good.lab"], f["text.mp4"], f["good.lab"], "--lang", "en",
+          "-o", tmp_path / "no" / "aligned"), "no such folder"),
     ]
     for args, needle in cases:
         status, _, err = run_in_process(capsys, "corpus-tools", *args)

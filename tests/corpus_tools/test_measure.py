@@ -322,6 +322,29 @@ def test_a_face_hovering_at_the_patch_resolution_is_cut_one_way_throughout(grid_
                                                   borderMode=cv2.BORDER_REPLICATE))
 
 
+def test_a_recording_whose_face_hovers_at_the_patch_resolution_is_cut_one_way(
+        tracks, models, monkeypatch):
+    """The real measurement: a GRID clip cut at its own median face size, so that frame by
+    frame the face is a little larger or smaller than the patch, takes one cut throughout."""
+    track = tracks[CLIPS[0]]
+    found = np.isfinite(track.to_canonical).all(axis=(1, 2))
+    sizes = canonical.source_pixels_per_unit(track.to_canonical[found].astype(np.float64))
+    geometry = canonical.LOWER_FACE.with_pixels_per_unit(float(np.median(sizes)))
+    per_frame = canonical.is_downscale(geometry.image_to_patch(
+        track.to_canonical[found].astype(np.float64)))
+    assert 0.2 < per_frame.mean() < 0.8  # cut frame by frame, it would switch
+    cuts = []
+    cut = measure.warp_to_patch
+
+    def recording(frame, to_patch, geometry, downscale=None):
+        cuts.append(downscale)
+        return cut(frame, to_patch, geometry, downscale)
+
+    monkeypatch.setattr(measure, "warp_to_patch", recording)
+    measure.measure_recording(clip(CLIPS[0]), models=models, geometry=geometry)
+    assert len(cuts) == found.sum() and len(set(cuts)) == 1 and None not in cuts
+
+
 def test_mask_is_bounded_by_the_jaw():
     geometry = canonical.LOWER_FACE
     mask = canonical.lower_face_mask(canonical.MEAN_SHAPE)

@@ -195,11 +195,54 @@ def test_a_hard_unit_shorter_than_a_frame_is_shown():
                        hardness=np.where(hardness > HARD_UNIT, 0.5, hardness))
     assert 2 not in unseen.units and run_weights(unseen, 2).max() < 1.0
     # a hard neighbour keeps its only frame centre: two short closures side by side
-    pair = ([0.0, 0.985, 1.015, 1.05], [0.985, 1.015, 1.05, 1.4])
-    both = visible_times(*pair, 25, np.array([False, True, True, False]))
-    np.testing.assert_allclose(both[0], pair[0])
+    pair = ([0.0, 0.99, 1.015, 1.05], [0.99, 1.015, 1.05, 1.4])
     soft_after = visible_times(*pair, 25, np.array([False, True, False, False]))
-    np.testing.assert_allclose(soft_after[0], [0.0, 0.985, 1.03, 1.05])
+    np.testing.assert_allclose(soft_after[0], [0.0, 0.99, 1.03, 1.05])  # 1.02 is the nearer
+    other_side = visible_times(*pair, 25, np.array([False, True, True, False]))
+    np.testing.assert_allclose(other_side[0], [0.0, 0.97, 1.015, 1.05])  # 0.98 then
+    boxed_in = visible_times(*pair, 25, np.array([True, True, True, False]))
+    np.testing.assert_allclose(boxed_in[0], [0.0, 0.97, 1.015, 1.05])  # 0.98 was not unit 0's only
+    boxed_in = visible_times([0.0, 0.97, 0.99, 1.015, 1.05], [0.97, 0.99, 1.015, 1.05, 1.4], 25,
+                             np.array([False, True, True, True, False]))
+    np.testing.assert_allclose(boxed_in[0], [0.0, 0.97, 0.99, 1.015, 1.05])  # both neighbours'
+
+
+
+@pytest.mark.parametrize("fps", [25, 30, 24])
+def test_visible_times_give_every_short_hard_unit_a_frame_the_frames_agree_with(fps):
+    """On 10 ms grids (MFA, HTK), where boundaries fall on frame centres: a hard unit that
+    holds no centre as units_of_frames assigns them gets one, from either side, and no hard
+    unit loses its own; the first and the last unit too."""
+    from unitsel.corpus.clips import frame_centres, units_of_frames, visible_times
+
+    rng = np.random.default_rng(fps)
+    gained = lost = 0
+    for _ in range(400):
+        bounds = np.r_[0, np.cumsum(rng.integers(2, 15, 10))] / 100
+        starts, ends = bounds[:-1], bounds[1:]
+        hard = rng.random(10) < 0.4
+        times = frame_centres(int(np.floor(ends[-1] * fps + 0.5)), fps)
+        before = units_of_frames(times, starts)
+        shown_starts, shown_ends = visible_times(starts, ends, fps, hard)
+        np.testing.assert_array_equal(shown_starts[1:], shown_ends[:-1])
+        assert np.all(shown_ends > shown_starts)
+        after = units_of_frames(times, shown_starts)
+        for i in np.flatnonzero(hard):
+            gained += i in after and i not in before
+            lost += i in before and i not in after and i < 9  # the last holds frames past its end
+    assert gained > 50 and lost == 0
+    # a unit ending exactly on a frame centre does not hold it (the frame is the next unit's)
+    centre = 3.5 / fps
+    on_centre, _ = visible_times([0.0, centre - 0.03, centre], [centre - 0.03, centre, 1.0], fps,
+                                   np.array([False, True, False]))
+    assert 1 in units_of_frames(frame_centres(fps, fps), on_centre)
+    # the first unit takes a frame from the one after it, the last from the one before
+    first = visible_times([0.0, 0.015], [0.015, 1.0], fps, np.array([True, False]))
+    assert 0 in units_of_frames(frame_centres(fps, fps), first[0])
+    last_start = (np.floor(0.9 * fps) + 0.5) / fps + 0.005
+    last = visible_times([0.0, last_start], [last_start, last_start + 0.02], fps,
+                         np.array([False, True]))
+    assert last[0][1] < last_start
 
 
 # --- morph -------------------------------------------------------------------------------------

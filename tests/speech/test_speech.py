@@ -172,11 +172,13 @@ def test_concurrent_calls_are_serialised():
         t.start()
     for t in threads:
         t.join()
+    assert sorted(results) == list(range(6))
     for i, speech in results.items():
         _check_timing(speech)
         assert speech.utterance.labels == (["sil", "n", "i", "h", "ao", "sil"] if i % 2
                                            else ["sil", "HH", "AH", "L", "OW", "W", "ER", "L",
                                                  "D", "sil"])
+        assert np.array_equal(speech.samples, results[i % 2].samples)  # whatever the order
 
 
 @pytest.mark.parametrize("text, lang, others", [

@@ -159,7 +159,10 @@ def read_alignment(path: str | Path, language: str, format: str | None = None, *
 def _with_language_hint(error: AlignmentError, fmt: AlignmentFormat, path: Path,
                         language: str) -> AlignmentError:
     """``error`` (the file cannot be read in ``language``) with the language it reads in, if
-    another one does: a Mandarin TextGrid given with an English corpus says so."""
+    another one does: a Mandarin TextGrid given with an English corpus says so. A format of one
+    language (GRID's) says that itself."""
+    if fmt.language is not None:
+        return error
     for other in LANGUAGES:
         if other == language:
             continue
@@ -170,7 +173,8 @@ def _with_language_hint(error: AlignmentError, fmt: AlignmentFormat, path: Path,
         name, here = LANGUAGES[other].name, LANGUAGES[language].name
         hinted = AlignmentError(
             f"{error}. The file reads as {name}, not {here}: give --lang {other} "
-            f"(lang={other!r} in Python), and for synthesis a corpus of {name} speech")
+            f"(lang={other!r} in Python and in batch jobs), and for synthesis a corpus of "
+            f"{name} speech")
         hinted.path, hinted.tier, hinted.interval = error.path, error.tier, error.interval
         return hinted
     return error

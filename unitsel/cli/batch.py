@@ -40,7 +40,8 @@ def add_batch_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
                    help="corpus directory (written by `corpus-tools build`); with Dask, a "
                    "path every worker sees")
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR",
-                   help="folder for the videos and the summary (created if missing)")
+                   help="folder for the videos and the summary (created if missing, in a "
+                   "folder that exists)")
     p.add_argument("--workers", type=int, default=1, metavar="N",
                    help="processes rendering at once (default 1; with --dask the "
                    "LocalCluster's workers)")

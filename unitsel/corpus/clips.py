@@ -55,31 +55,40 @@ def units_of_frames(times: np.ndarray, starts: np.ndarray) -> np.ndarray:
 def visible_times(starts: np.ndarray, ends: np.ndarray, fps: float,
                   hard: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit times for the picture (module docstring): every ``hard`` unit that holds no frame
-    centre ``(k + 0.5) / fps`` is widened to hold the one nearest its middle, with a quarter of
-    a frame to spare, taking the time from the neighbour on that side; a hard neighbour keeps
-    its only frame centre. Units are contiguous (each starts where the one before ends)."""
+    centre ``(k + 0.5) / fps`` (as :func:`units_of_frames` assigns them) is widened to hold the
+    nearer of the centres either side of it, with a quarter of a frame to spare, taking the time
+    from the neighbour on that side; the other side when that would leave the neighbour no
+    time or, for a hard neighbour, no frame centre of its own. Units are contiguous (each
+    starts where the one before ends)."""
     starts = np.array(starts, dtype=np.float64)
     ends = np.array(ends, dtype=np.float64)
     hard = np.asarray(hard, dtype=bool)
+    if not len(starts):
+        return starts, ends
     spare = 0.25 / fps
+    centres = frame_centres(int(np.ceil(max(ends.max(), 0.0) * fps)) + 2, fps)
 
-    def centres_in(a: float, b: float) -> int:  # frame centres in [a, b)
-        return max(0, int(np.ceil(b * fps - 0.5)) - int(np.ceil(a * fps - 0.5)))
+    def centres_in(a: float, b: float) -> int:  # frame centres c with a <= c < b
+        return int(np.searchsorted(centres, b, "left") - np.searchsorted(centres, a, "left"))
 
     for i in np.flatnonzero(hard):
-        if centres_in(starts[i], ends[i]) or ends[i] <= starts[i]:
+        if ends[i] <= starts[i] or centres_in(starts[i], ends[i]):
             continue
-        centre = (np.floor((starts[i] + ends[i]) / 2 * fps) + 0.5) / fps
-        if centre >= ends[i] and i + 1 < len(starts):
-            j, edge = i + 1, centre + spare
-            if edge >= ends[j] or (hard[j] and not centres_in(edge, ends[j])):
-                continue
-            ends[i] = starts[j] = edge
-        elif centre < starts[i] and i > 0:
-            j, edge = i - 1, centre - spare
-            if edge <= starts[j] or (hard[j] and not centres_in(starts[j], edge)):
-                continue
-            starts[i] = ends[j] = edge
+        after = int(np.searchsorted(centres, ends[i], "left"))  # the first centre >= end
+        sides = [(centres[after] - ends[i], +1)] if after < len(centres) else []
+        if after > 0:  # the last centre before the start
+            sides.append((starts[i] - centres[after - 1], -1))
+        for _, side in sorted(sides):
+            if side > 0 and i + 1 < len(starts):
+                j, edge = i + 1, centres[after] + spare
+                if edge < ends[j] and not (hard[j] and not centres_in(edge, ends[j])):
+                    ends[i] = starts[j] = edge
+                    break
+            elif side < 0 and i > 0:
+                j, edge = i - 1, centres[after - 1] - spare
+                if edge > starts[j] and not (hard[j] and not centres_in(starts[j], edge)):
+                    starts[i] = ends[j] = edge
+                    break
     return starts, ends
 
 

@@ -25,8 +25,9 @@ not cross-dissolved away"):
   keeps its own frames (equal hardness: ``morph_frames`` on each side, the seed's symmetric
   cross-fade);
 - the parts of the two windows inside one run leave one frame of it that no window reaches
-  when the run holds a hard unit (:data:`HARD_UNIT`; every run when no hardness is given), so
-  a short closure keeps a frame at full weight while a short soft run may be blended through;
+  when the run holds a hard unit (:data:`~unitsel.select.hardness.HARD_UNIT`; every run when
+  no hardness is given), so a short closure keeps a frame at full weight while a short soft run
+  may be blended through;
   what a short run cannot take moves to the other side of the join where that has room (a
   hard unit there still keeps one of its frames unblended), so the join stays as slow as the
   window allows.
@@ -194,6 +195,7 @@ def time_warp(
     fps: float,
     morph_frames: float = 2,
     hardness: np.ndarray | None = None,
+    lean_joins: bool = True,
 ) -> TimeWarp:
     """Map every output frame to corpus frames (module docstring).
 
@@ -215,9 +217,12 @@ def time_warp(
         unequally by :func:`join_windows` when ``hardness`` is given.
     hardness : ndarray, shape (N,), optional
         Hardness of each target unit (DESIGN.md §4): the morph window of a join leans into the
-        softer side, and a hard unit shorter than a frame is shown
-        (:func:`~unitsel.corpus.clips.visible_times`).
-        Default: every join symmetric, the utterance's times as they are.
+        softer side (with ``lean_joins``), and a hard unit shorter than a frame is shown
+        (:func:`~unitsel.corpus.clips.visible_times`). Default: every join symmetric, the
+        utterance's times as they are.
+    lean_joins : bool
+        Lean the join windows by ``hardness`` (False: symmetric windows, the seed's
+        cross-fade, with short hard units still shown).
 
     Returns
     -------
@@ -238,7 +243,7 @@ def time_warp(
     run_stops = np.r_[run_starts[1:], len(starts)]
     boundaries = starts[run_starts] * fps  # b_R in frames
     own_unit = units_of_frames(times, starts)
-    if hardness is None:
+    if hardness is None or not lean_joins:
         soft_before = soft_after = keep = None
     else:
         hardness = np.asarray(hardness, dtype=np.float64)

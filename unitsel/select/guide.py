@@ -28,9 +28,10 @@ Cost
     ``|H_j(w(t)) - H_g(t)| / (max H - min H) + |W_j(w(t)) - W_g(t)| / (max W - min W)`` with
     ``w`` the time-warp the renderer applies (:func:`unitsel.corpus.clips.nearest_source_frames`)
     and the ranges of SD; H is the inner-lip height and W the lip width, the measures SD joins on.
-    A unit that holds no output frame centre (a soft one shorter than a frame; a hard one takes
-    a frame as the renderer gives it, :func:`~unitsel.corpus.clips.visible_times`) has TG = 0
-    for every candidate; a frame whose
+    A unit that holds no output frame centre has TG = 0 for every candidate (a soft unit
+    shorter than a frame; a hard one only where its neighbours have no frame to give: units are
+    mapped with the renderer's :func:`~unitsel.corpus.clips.visible_times`, at the corpus frame
+    rate, the renderer's default); a frame whose
     candidate or guide value is unknown (face lost) is left out of the mean (TG = 0 when none
     is left).
 """

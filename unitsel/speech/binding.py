@@ -9,10 +9,13 @@ espeak-ng is not stateless: the same text comes out up to a pitch period (~12 ms
 longer or shorter depending on what the library spoke before (its wave generator's phase and
 pitch flutter live in static variables; neither ``espeak_ng_SetRandSeed`` nor re-initialising
 resets them). So every synthesis loads the library afresh and unloads it after
-(``espeak_Terminate``, ``dlclose``; under a millisecond, no memory kept): the same text, voice,
+(``espeak_Terminate``, then ``dlclose``, ``FreeLibrary`` on Windows): the same text, voice,
 rate and pitch give the same samples whatever the process spoke before, in any order, in any
-worker. The library keeps global state (voice, parameters, callback), so every synthesis holds
-one module-wide lock.
+worker. It costs about 3 ms a synthesis and ~3.4 KB of memory that espeak-ng's own terminate
+does not free (its voice and translator; ~3.4 MB per 1,000 syntheses in a long-lived studio or
+batch worker; measured on this machine, 1.3 KB of it the initialisation alone). The library
+keeps global state (voice, parameters, callback), so every synthesis holds one module-wide
+lock.
 """
 
 from __future__ import annotations
@@ -102,6 +105,7 @@ class _Espeak:
         rate = lib.espeak_Initialize(_AUDIO_OUTPUT_SYNCHRONOUS, 0, data,
                                      _INITIALIZE_PHONEME_EVENTS | _INITIALIZE_DONT_EXIT)
         if rate <= 0:
+            _unload(lib._handle)  # or every later load would reuse this one's state
             raise RuntimeError(f"espeak-ng failed to initialise (data at {data.decode()!r})")
         self.lib = lib
         self.sample_rate = int(rate)
@@ -145,13 +149,20 @@ class _Espeak:
 
     def close(self) -> None:
         """Terminate espeak-ng and unload the library, so the next load starts from its
-        initial state (POSIX ``dlclose``; elsewhere the library stays loaded)."""
+        initial state."""
         self.lib.espeak_Terminate()
         handle, self.lib = self.lib._handle, None
-        if sys.platform != "win32":
-            import _ctypes
+        _unload(handle)
 
-            _ctypes.dlclose(handle)
+
+def _unload(handle: int) -> None:
+    """Unload a library ctypes loaded (``dlclose``; ``FreeLibrary`` on Windows)."""
+    import _ctypes  # CPython's own ctypes core: its dlclose/FreeLibrary have no public name
+
+    if sys.platform == "win32":
+        _ctypes.FreeLibrary(handle)
+    else:
+        _ctypes.dlclose(handle)
 
 
 _LOCK = threading.Lock()

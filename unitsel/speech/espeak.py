@@ -11,7 +11,8 @@ The steps, one module each
       (tone-numbered pinyin for Mandarin, espeak phonemes translated from our ARPAbet for
       English) with punctuation where the plan pauses.
     - :mod:`unitsel.speech.binding`: the libespeak-ng library through ctypes (from the
-      ``espeakng-loader`` wheel, loaded on first use): samples and phoneme events.
+      ``espeakng-loader`` wheel, loaded afresh for every synthesis): samples and phoneme
+      events.
     - :mod:`unitsel.speech.timing`: espeak-ng's phoneme events → the times of our units
       (an edit-distance alignment where espeak-ng changed or inserted a phoneme, silence
       spliced in where it did not pause as planned).
@@ -26,8 +27,9 @@ The timed units
     where the plan has none belongs to the word after it (between syllables it is the closure of
     the stop that follows, which aligners count as part of the stop).
 
-Determinism: espeak-ng carries a little state from one synthesis to the next (its voice source's
-phase), so two syntheses of one text can differ by a few samples and a few milliseconds.
+Determinism: the same text, language, rate, pitch and variant give the same samples and times
+in any process and order (espeak-ng carries state from one synthesis to the next, so
+:mod:`unitsel.speech.binding` loads it afresh every time).
 """
 
 from __future__ import annotations
