@@ -139,6 +139,7 @@ def test_batch_renders_the_valid_jobs_and_resumes(small_grid_corpus, tmp_path, c
     status = main(["batch", str(jobs), "-c", str(small_grid_corpus), "-o", str(out),
                    "--quiet"])
     assert status == 2
+    assert "nothing rendered (every valid job's video was there" in capsys.readouterr().out
     again = _summary(out)
     assert [again[n]["status"] for n in (HELD_OUT[0], "spoken", HELD_OUT[1])] == ["skipped"] * 3
     assert {p.name: p.stat().st_mtime_ns for p in out.glob("*.mp4")} == stamps

@@ -32,7 +32,8 @@ def test_units_json_and_textgrid_round_trip(tmp_path):
     assert [u["label"] for u in data["units"]] == ["sil", "n", "i", "h", "ao", "sh", "iii",
                                                     "j", "ie", "sil"]
     out = tmp_path / "u.TextGrid"
-    assert run("units", "ni3 hao3", "--format", "textgrid", "-o", str(out)).returncode == 0
+    written = run("units", "ni3 hao3", "--format", "textgrid", "-o", str(out))
+    assert written.returncode == 0 and written.stdout == f"6 units -> {out}\n"  # as say confirms
     again = run("units", "--alignment", str(out), "--format", "json")
     assert again.returncode == 0, again.stderr
     assert [u["label"] for u in json.loads(again.stdout)["units"]] == ["sil", "n", "i", "h", "ao",

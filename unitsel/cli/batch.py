@@ -112,9 +112,12 @@ def run_batch_command(args: argparse.Namespace) -> int:
                                      "scheduler": args.scheduler, "wall_seconds": wall,
                                      "jobs_file": str(args.jobs), "corpus": settings.corpus})
     made = sum(o.duration or 0.0 for o in outcomes if o.status == "done")
-    write_stdout(summary_table(outcomes) + f"\n{made:.1f} s of video in {wall:.1f} s "
-                 f"({made / max(wall, 1e-9):.2f}x real time, {args.workers} "
-                 f"worker{'s' * (args.workers > 1)}, {engine}); summary -> "
+    rendered = sum(o.status == "done" for o in outcomes)
+    total = (f"{made:.1f} s of video in {wall:.1f} s ({made / max(wall, 1e-9):.2f}x real time, "
+             f"{args.workers} worker{'s' * (args.workers > 1)}, {engine})" if rendered else
+             "nothing rendered" + (" (every valid job's video was there from an earlier run)"
+                                   if any(o.status == "skipped" for o in outcomes) else ""))
+    write_stdout(summary_table(outcomes) + f"\n{total}; summary -> "
                  f"{outdir / (SUMMARY_NAME + '.json')}\n")
     return exit_status(outcomes)
 

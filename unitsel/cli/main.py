@@ -77,27 +77,30 @@ def _run_units(args: argparse.Namespace) -> int:
     _check_output(args.output)
     utterance = _utterance_from_args(args)
     if args.format == "table":
-        _emit(args.output, utterance.describe() + "\n")
+        _emit(args.output, utterance.describe() + "\n", f"{len(utterance)} units")
     elif args.format == "json":
         _emit(args.output, json.dumps(utterance.to_dict(details=True), ensure_ascii=False,
-                                      indent=1) + "\n")
+                                      indent=1) + "\n", f"{len(utterance)} units")
     else:
         from unitsel.alignment.textgrid import write_textgrid
 
         with tempfile.TemporaryDirectory() as d:
             tmp = Path(d) / "units.TextGrid"
             write_textgrid(utterance, tmp)
-            _emit(args.output, tmp.read_text(encoding="utf-8"))
+            _emit(args.output, tmp.read_text(encoding="utf-8"), f"{len(utterance)} units")
     return 0
 
 
-def _emit(output: str | None, text: str) -> None:
+def _emit(output: str | None, text: str, what: str) -> None:
     """``text`` to ``output`` (stdout without one or for ``-``; a FIFO or device in place; a
-    regular file atomically)."""
+    regular file atomically), then, for a regular file, ``WHAT -> OUTPUT`` on stdout as the
+    other commands confirm what they wrote."""
     if output:
         from unitsel.export.output import write_output
 
         write_output(output, text, "output")
+        if Path(output).is_file():  # not -, a FIFO or /dev/stdout: the text went there
+            write_stdout(f"{what} -> {output}\n")
     else:
         write_stdout(text)
 
@@ -193,7 +196,7 @@ def _run_select(args: argparse.Namespace) -> int:
         text = selection.explain()
     else:
         text = selection.summary()
-    _emit(args.output, text + "\n")
+    _emit(args.output, text + "\n", f"the selection of {len(selection.units)} units")
     return 0
 
 

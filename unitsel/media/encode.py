@@ -200,7 +200,7 @@ def check_video_path(path: str | Path) -> Path:
     path = Path(path)
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise UnitselError(f"{path}: the output must be an .mp4 (or .m4v, .mov) file; to write "
-                           "PNG frames give a frames folder instead")
+                           "PNG frames give --frames DIR instead")
     if path.is_dir():
         raise UnitselError(f"{path} is a folder; give a file name ending in .mp4")
     _check_parent(path, "video")
