@@ -23,8 +23,8 @@ Units shorter than a frame
     A unit may hold no frame centre (espeak-ng's 29 ms /b/ of *red ball* lies between the
     25 fps centres 0.98 and 1.02 s) and is then not shown. For the picture and its guide, a
     *hard* unit (one that dictates the mouth: a closure, a rounding; the caller says which)
-    takes the frame centre nearest its middle from its neighbour (:func:`visible_times`); the
-    sound keeps the utterance's times.
+    takes the nearer frame centre either side of it from its neighbour (:func:`visible_times`);
+    the sound keeps the utterance's times.
 """
 
 from __future__ import annotations

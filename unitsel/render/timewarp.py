@@ -36,9 +36,9 @@ A hard unit shorter than a frame may hold no output frame centre at all (espeak-
 /b/ of *red ball* 29 ms, between two 25 fps frame centres), and would then not be shown: the
 lips would not close. So the picture's unit times
 (:func:`unitsel.corpus.clips.visible_times`, which the selection's guide uses too) let every
-hard unit that holds no frame centre take the one nearest its middle from its neighbour
-(unless that neighbour is a hard unit the frame is the only one of); the sound keeps the
-utterance's times.
+hard unit that holds no frame centre take the nearer of the centres either side from its
+neighbour (the other one when that neighbour is hard and the centre its only one, or too
+short to give it); the sound keeps the utterance's times.
 """
 
 from __future__ import annotations
