@@ -433,7 +433,7 @@ def english_plan(text: str) -> tuple[list[PlannedUnit], list[tuple[str, str]]]:
         Words that cannot be pronounced; the message names all of them with their positions.
     """
     if not text or not text.strip():
-        raise TextError("the text is empty: give at least one English word")
+        raise TextError("empty text: give an English sentence (at least one word)")
     plan: list[PlannedUnit] = []
     words: list[tuple[str, str]] = []
     unknown: list[tuple[str, int]] = []
