@@ -197,6 +197,28 @@ def test_the_same_text_is_spoken_the_same_whatever_was_spoken_before(text, lang,
     assert [u.start for u in first.utterance.units] == [u.start for u in again.utterance.units]
 
 
+def test_a_voice_variant_is_spoken_the_same_in_another_process_and_another_second():
+    """espeak-ng seeds the breath noise of variants such as f3 from the clock; the binding
+    seeds it (binding.RANDOM_SEED), so a new process a second later speaks the same samples
+    (without it the aligner's DTW against the speech moved its Mandarin figure 79-87 %)."""
+    import hashlib
+    import subprocess
+    import sys
+    import time
+
+    code = ("import hashlib; from unitsel.speech import speak; print(hashlib.sha256("
+            "speak('经广州日报报道后成为了社会热点', 'zh', rate=0.86, variant='f3')"
+            ".samples.tobytes()).hexdigest())")
+    digests = []
+    for _ in range(2):
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True)
+        digests.append(done.stdout.strip())
+        time.sleep(1.1)
+    here = speak("经广州日报报道后成为了社会热点", "zh", rate=0.86, variant="f3")
+    assert digests[0] == digests[1] == hashlib.sha256(here.samples.tobytes()).hexdigest()
+
+
 @pytest.mark.parametrize(
     "kwargs, error, needle",
     [

@@ -8,14 +8,15 @@ samples and the WORD and PHONEME events (positions in samples) as :class:`Espeak
 espeak-ng is not stateless: the same text comes out up to a pitch period (~12 ms a phoneme)
 longer or shorter depending on what the library spoke before (its wave generator's phase and
 pitch flutter live in static variables; neither ``espeak_ng_SetRandSeed`` nor re-initialising
-resets them). So every synthesis loads the library afresh and unloads it after
-(``espeak_Terminate``, then ``dlclose``, ``FreeLibrary`` on Windows): the same text, voice,
-rate and pitch give the same samples whatever the process spoke before, in any order, in any
-worker. It costs about 3 ms a synthesis and ~3.4 KB of memory that espeak-ng's own terminate
-does not free (its voice and translator; ~3.4 MB per 1,000 syntheses in a long-lived studio or
-batch worker; measured on this machine, 1.3 KB of it the initialisation alone). The library
-keeps global state (voice, parameters, callback), so every synthesis holds one module-wide
-lock.
+resets them), and its random numbers (the breath noise of voice variants) are seeded from the
+clock. So every synthesis loads the library afresh, seeds its random numbers with
+:data:`RANDOM_SEED` and unloads it after (``espeak_Terminate``, then ``dlclose``,
+``FreeLibrary`` on Windows): the same text, voice, rate and pitch give the same samples
+whatever the process spoke before, in any order, in any worker, at any time. It costs about
+3 ms a synthesis and ~3.4 KB of memory that espeak-ng's own terminate does not free (its voice
+and translator; ~3.4 MB per 1,000 syntheses in a long-lived studio or batch worker; measured on
+this machine, 1.3 KB of it the initialisation alone). The library keeps global state (voice,
+parameters, callback), so every synthesis holds one module-wide lock.
 """
 
 from __future__ import annotations
@@ -37,6 +38,10 @@ _PHONEMES_INPUT = 0x100  # [[...]] in the text is phoneme input
 _POS_CHARACTER = 1
 _PARAM_RATE, _PARAM_PITCH = 1, 3
 _EVENT_LIST_TERMINATED = 0
+#: The seed of espeak-ng's random numbers (the breath noise of voice variants such as ``f3``),
+#: set after every initialisation: espeak-ng seeds them from the clock, so a variant's speech
+#: changed from one second to the next (and the aligner's DTW against it with it).
+RANDOM_SEED = 1
 #: :attr:`EspeakEvent.kind` of a word and of a phoneme (espeakEVENT_WORD, espeakEVENT_PHONEME).
 EVENT_WORD, EVENT_PHONEME = 1, 7
 
@@ -101,12 +106,15 @@ class _Espeak:
                                      ctypes.c_void_p, ctypes.c_void_p]
         lib.espeak_Synth.restype = ctypes.c_int
         lib.espeak_Terminate.restype = ctypes.c_int
+        lib.espeak_ng_SetRandSeed.argtypes = [ctypes.c_long]
+        lib.espeak_ng_SetRandSeed.restype = None
         data = espeakng_loader.get_data_path().encode()
         rate = lib.espeak_Initialize(_AUDIO_OUTPUT_SYNCHRONOUS, 0, data,
                                      _INITIALIZE_PHONEME_EVENTS | _INITIALIZE_DONT_EXIT)
         if rate <= 0:
             _unload(lib._handle)  # or every later load would reuse this one's state
             raise RuntimeError(f"espeak-ng failed to initialise (data at {data.decode()!r})")
+        lib.espeak_ng_SetRandSeed(RANDOM_SEED)  # else seeded from the clock
         self.lib = lib
         self.sample_rate = int(rate)
         self._chunks: list[np.ndarray] = []
