@@ -77,17 +77,17 @@ def _run_units(args: argparse.Namespace) -> int:
     _check_output(args.output)
     utterance = _utterance_from_args(args)
     if args.format == "table":
-        _emit(args.output, utterance.describe() + "\n", f"{len(utterance)} units")
+        text = utterance.describe() + "\n"
     elif args.format == "json":
-        _emit(args.output, json.dumps(utterance.to_dict(details=True), ensure_ascii=False,
-                                      indent=1) + "\n", f"{len(utterance)} units")
+        text = json.dumps(utterance.to_dict(details=True), ensure_ascii=False, indent=1) + "\n"
     else:
         from unitsel.alignment.textgrid import write_textgrid
 
         with tempfile.TemporaryDirectory() as d:
             tmp = Path(d) / "units.TextGrid"
             write_textgrid(utterance, tmp)
-            _emit(args.output, tmp.read_text(encoding="utf-8"), f"{len(utterance)} units")
+            text = tmp.read_text(encoding="utf-8")
+    _emit(args.output, text, f"{len(utterance)} units")
     return 0
 
 
