@@ -307,7 +307,8 @@ class Synthesizer:
         utterance, audio_track = inputs.utterance, inputs.audio
         selection = select_units(self.corpus, utterance, alpha=self.alpha, beta=self.beta,
                                  gamma=self.gamma,
-                                 backoff_weight=self.backoff_weight, prune_to=self.prune_to)
+                                 backoff_weight=self.backoff_weight, prune_to=self.prune_to,
+                                 output_fps=self.fps)
         result = self.render(utterance, selection, audio_track)
         result.notes[:0] = inputs.notes
         result.timings["synthesize"] = time.perf_counter() - clock

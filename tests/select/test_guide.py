@@ -184,3 +184,31 @@ def test_a_given_track_replaces_the_guide(corpus):
         lattice.select(beta=50.0))
     with pytest.raises(ValueError, match="frames"):
         lattice.with_guide_track(height[:-1], width)
+
+
+def test_the_guide_judges_the_frames_of_the_output_frame_rate(corpus):
+    """At 50 fps from a 25 fps corpus the guide maps the 50 fps frames as the renderer does,
+    and the synthesiser selects with that guide."""
+    from unitsel import Synthesizer
+    from unitsel.render.timewarp import time_warp
+    from unitsel.select.hardness import corpus_hardness
+
+    utterance = utterance_of("bgit5s")
+    units = utterance.units
+    track = build_lattice(corpus, utterance, output_fps=50).guide_track
+    assert len(track.times) == output_frame_count(utterance.end, 50)
+    np.testing.assert_allclose(np.diff(track.times), 1 / 50)
+    hardness = corpus_hardness(corpus)
+    warp = time_warp([u.start for u in units], [u.end for u in units],
+                     ClipTimes.from_corpus(corpus, np.zeros(len(units), dtype=np.int64)),
+                     np.arange(len(units)), len(track.times), 50, morph_frames=2,
+                     hardness=np.array([hardness.get(u.label, 0.5) for u in units]))
+    np.testing.assert_array_equal(warp.units, track.units)
+    at_50 = select_units(corpus, utterance, output_fps=50)
+    at_25 = select_units(corpus, utterance)
+    assert [u.guide_distance for u in at_50.units] != [u.guide_distance for u in at_25.units]
+    result = Synthesizer(corpus, fps=50).synthesize(utterance=utterance, no_audio=True)
+    assert [u.guide_distance for u in result.selection.units] == pytest.approx(
+        [u.guide_distance for u in at_50.units])
+    with pytest.raises(ValueError, match="fps"):
+        build_lattice(corpus, utterance, output_fps=0)

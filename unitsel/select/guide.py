@@ -30,8 +30,8 @@ Cost
     and the ranges of SD; H is the inner-lip height and W the lip width, the measures SD joins on.
     A unit that holds no output frame centre has TG = 0 for every candidate (a soft unit
     shorter than a frame; a hard one only where its neighbours have no frame to give: units are
-    mapped with the renderer's :func:`~unitsel.corpus.clips.visible_times`, at the corpus frame
-    rate, the renderer's default); a frame whose
+    mapped with the renderer's :func:`~unitsel.corpus.clips.visible_times`, at the output
+    video's frame rate, the corpus's by default); a frame whose
     candidate or guide value is unknown (face lost) is left out of the mean (TG = 0 when none
     is left).
 """

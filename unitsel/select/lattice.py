@@ -383,6 +383,7 @@ def build_lattice(
     guide_tau: float = DEFAULT_TAU,
     guide_contrast: float = DEFAULT_CONTRAST,
     guide_duration_scale: float | None = DEFAULT_DURATION_SCALE,
+    output_fps: float | None = None,
 ) -> SelectionLattice:
     """One column of candidates per target unit of ``utterance`` (module docstring).
 
@@ -400,6 +401,10 @@ def build_lattice(
     guide_tau, guide_contrast, guide_duration_scale
         The trajectory guide's context temperature, contrast and duration scale
         (:class:`unitsel.select.guide.TrajectoryGuide`).
+    output_fps : float, optional
+        The output video's frame rate: the guide judges the frames the renderer will show
+        (default the corpus's, the renderer's default). The one-frame floor of the target
+        durations stays the corpus's frame.
 
     Raises
     ------
@@ -458,10 +463,13 @@ def build_lattice(
     guide = TrajectoryGuide(corpus, tau=guide_tau, contrast=guide_contrast,
                             duration_scale=guide_duration_scale)
     hard = np.array([hardness_values.get(u.label, 0.0) >= HARD_UNIT for u in utterance.units])
+    shown_fps = fps if output_fps is None else float(output_fps)
+    if not (shown_fps > 0 and np.isfinite(shown_fps)):
+        raise ValueError(f"fps must be a positive number, got {output_fps!r}")
     guide_track = guide.predict(
         [u.start for u in utterance.units], [u.end for u in utterance.units],
-        [pool.ids for pool in column_pools], visual, output_frame_count(utterance.end, fps), fps,
-        hard)
+        [pool.ids for pool in column_pools], visual,
+        output_frame_count(utterance.end, shown_fps), shown_fps, hard)
     lattice, ids, cand_labels = _lattice_of(column_pools, utterance, tables, target_durations,
                                             guide, guide_track, visual)
     return SelectionLattice(
@@ -543,6 +551,7 @@ def select_units(
     guide_tau: float = DEFAULT_TAU,
     guide_contrast: float = DEFAULT_CONTRAST,
     guide_duration_scale: float | None = DEFAULT_DURATION_SCALE,
+    output_fps: float | None = None,
 ) -> Selection:
     """Choose one corpus clip per target unit of ``utterance`` (DESIGN.md §4).
 
@@ -569,6 +578,9 @@ def select_units(
         Labels treated as absent from the corpus (they back off).
     guide_tau, guide_contrast, guide_duration_scale
         The guide's context temperature, contrast and duration scale (:func:`build_lattice`).
+    output_fps : float, optional
+        The output video's frame rate, at which the guide judges the frames
+        (:func:`build_lattice`; default the corpus's).
 
     Returns
     -------
@@ -586,7 +598,7 @@ def select_units(
     lattice = build_lattice(corpus, utterance, hardness=hardness, trees=trees,
                             exclude_labels=exclude_labels, guide_tau=guide_tau,
                             guide_contrast=guide_contrast,
-                            guide_duration_scale=guide_duration_scale)
+                            guide_duration_scale=guide_duration_scale, output_fps=output_fps)
     return lattice.select(alpha=alpha, beta=beta, gamma=gamma, backoff_weight=backoff_weight,
                           prune_to=prune_to)
 
