@@ -11,7 +11,8 @@ class the shift among multiples of ``SHIFT_STEP`` up to ``MAX_SHIFT`` that bring
 boundaries (alone and joined together) within 40 ms, ties to the smallest, is kept when it
 brings at least ``MIN_GAIN`` more than none. Prints the table to paste as
 ``BOUNDARY_SHIFTS``, the tuning figures before and after, and the same fit cross-validated
-over three folds of the nine groups (fitted on two, scored on the third).
+over three folds of the nine groups (fitted on two, scored on the third), also per joined
+recording (how much the figure of one recording of 29 sentences varies).
 
     python benchmarks/fit_align_shifts.py          # about 3 minutes
 """
@@ -144,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     print("tuning clips, word boundaries within 40 ms (fitted on them): "
           + ", ".join(f"{s} {before[s]:.1f} -> {after[s]:.1f} %" for s in before))
     folds = {s: [] for s in before} | {f"{s} unshifted": [] for s in before}
+    recordings = {}  # each joined recording's figure, cross-validated
     for fold in range(FOLDS):
         held = [b for b in boundaries if b[1] % FOLDS == fold]
         table = fit([b for b in boundaries if b[1] % FOLDS != fold])
@@ -151,9 +153,15 @@ def main(argv: list[str] | None = None) -> int:
             folds[s].append(v)
         for s, v in scores(held, {}).items():
             folds[f"{s} unshifted"].append(v)
+        for group in sorted({b[1] for b in held}):
+            one = [b for b in held if b[1] == group and b[0] == "joined"]
+            if one:
+                recordings[group] = scores(one, table)["joined"]
     print(f"{FOLDS}-fold over the nine groups (fitted on two folds, scored on the third): "
           + ", ".join(f"{s} {np.mean(folds[f'{s} unshifted']):.1f} -> {np.mean(folds[s]):.1f} %"
                       for s in before))
+    print("each joined recording, cross-validated: "
+          + ", ".join(f"{recordings[g]:.1f}" for g in sorted(recordings)) + " %")
     return 0
 
 
