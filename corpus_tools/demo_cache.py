@@ -9,8 +9,9 @@ cache directory and reused afterwards:
   ``demo-LANG.json`` says which unitsel version built it with which settings;
 - ``$UNITSEL_DEMO_SENTENCES`` sets how many sentences it records (default
   :func:`corpus_tools.demo_corpus.default_sentences`; fewer build faster and cover less);
-- it is rebuilt when unitsel's version or the demo speaker's
-  (:data:`corpus_tools.demo_corpus.SPEAKER_VERSION`) changes, when the settings differ, with
+- it is rebuilt when unitsel's version, the demo speaker's
+  (:data:`corpus_tools.demo_corpus.SPEAKER_VERSION`) or the scripts'
+  (:data:`corpus_tools.demo_corpus.SCRIPT_VERSION`) changes, when the settings differ, with
   ``--rebuild``, and when the cached corpus does not open or its arrays do not match its index
   (a corrupted cache is detected and rebuilt, never used).
 
@@ -24,6 +25,7 @@ import sys
 from pathlib import Path
 
 from corpus_tools.demo_corpus import (
+    SCRIPT_VERSION,
     SPEAKER_VERSION,
     build_demo_corpus,
     default_sentences,
@@ -58,8 +60,9 @@ def _settings(language: str) -> dict:
     except ValueError:
         raise UnitselError(
             f"UNITSEL_DEMO_SENTENCES must be a whole number, got {sentences!r}") from None
-    return {"unitsel": __version__, "speaker": SPEAKER_VERSION, "language": language,
-            "sentences": sentences, "seed": 0, "speech": speech_available(),
+    return {"unitsel": __version__, "speaker": SPEAKER_VERSION, "script": SCRIPT_VERSION,
+            "language": language, "sentences": sentences, "seed": 0,
+            "speech": speech_available(),
             "patches": PATCH_SAMPLING, "schema": SCHEMA_VERSION}
 
 

@@ -82,6 +82,10 @@ PRESET = "ultrafast"
 #: 5: each sentence's speech as espeak-ng speaks it from its initial state
 #:    (:mod:`unitsel.speech.binding` loads the library afresh for every synthesis).
 SPEAKER_VERSION = 5
+#: The designed scripts' version (the built-in pools and the shipped scripts); a cached demo
+#: corpus of another is rebuilt. 2: the English pool adds an everyday grammar
+#: (:data:`corpus_tools.design.EVERYDAY_GRAMMAR`), so the English script holds every phone.
+SCRIPT_VERSION = 2
 
 #: Where the designed default scripts are shipped (module docstring, Speed).
 SHIPPED_SCRIPTS = Path(__file__).resolve().parent / "data"
@@ -386,6 +390,7 @@ def build_demo_corpus(
 __all__ = [
     "CSV_COLUMNS",
     "DEFAULT_SENTENCES",
+    "SCRIPT_VERSION",
     "SPEAKER_VERSION",
     "DemoCorpusResult",
     "DemoRecording",

@@ -22,8 +22,10 @@ Candidate pools
       adjectives, adverbs, pronouns, place and time words; no personal names, idioms or
       abbreviations; single characters only among the very most frequent words), drawn with
       probability ∝ sqrt(frequency), seeded;
-    - English: sentences of GRID's grammar (command colour preposition letter digit adverb),
-      seeded.
+    - English: sentences of two grammars in turn, seeded: GRID's (command colour preposition
+      letter digit adverb) and an everyday one (:data:`EVERYDAY_GRAMMAR`: subject verb object
+      place), whose words hold the phones GRID's vocabulary lacks (HH, NG, SH, ZH, ER, OY, UH)
+      and open vowels at the end of a sentence.
 
 Coverage
     Per label: combinations covered by the script, combinations *reachable* (occurring anywhere
@@ -57,6 +59,26 @@ MIN_SYLLABLES, MAX_SYLLABLES = 4, 10
 COMMON_TAGS = frozenset({"n", "v", "a", "d", "r", "s", "t", "f", "vn", "an", "ad", "ns"})
 #: How many of the most frequent such words the built-in Mandarin pool draws from.
 COMMON_WORDS = 8000
+#: GRID's grammar (command colour preposition letter digit adverb; no "w", as in GRID).
+GRID_GRAMMAR = (("bin", "lay", "place", "set"), ("blue", "green", "red", "white"),
+                ("at", "by", "in", "with"), tuple("abcdefghijklmnopqrstuvxyz"),
+                ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine"),
+                ("again", "now", "please", "soon"))
+#: An everyday grammar (subject verb object place) of common words: every English phone, the
+#: ones GRID's vocabulary lacks among them (HH, NG, SH, ZH, ER, OY, UH), and sentences that end
+#: on open and rounded vowels as well as on consonants.
+EVERYDAY_GRAMMAR = (
+    ("the boy", "my mother", "she", "he", "our teacher", "the young girl", "a tall man",
+     "your father", "the children", "his brother", "that woman", "every player"),
+    ("saw", "took", "pushed", "found", "is reading", "brought", "will measure", "could hear",
+     "bought", "threw", "was washing", "has chosen"),
+    ("a good book", "the red ball", "her new shoes", "the orange", "a small toy",
+     "the hidden treasure", "a fresh fish", "the wooden chair", "three apples", "a bird",
+     "a bright kite", "the usual noise"),
+    ("at home", "this morning", "in the garden", "by the window", "with joy", "after lunch",
+     "on the table", "near the river", "before the show", "in the kitchen", "under the bridge",
+     "late at night"),
+)
 #: A one-character word is used only if it is among this many most frequent words.
 COMMON_CHARACTERS = 600
 
@@ -185,12 +207,22 @@ def builtin_pool(language: str = "zh", size: int = DEFAULT_POOL_SIZE, seed: int 
                 seen.add(sentence)
                 sentences.append(sentence)
         return sentences
-    grammar = (("bin", "lay", "place", "set"), ("blue", "green", "red", "white"),
-               ("at", "by", "in", "with"), tuple("abcdefghijklmnopqrstuvxyz"),
-               ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine"),
-               ("again", "now", "please", "soon"))
+    grids = _grammar_sentences(GRID_GRAMMAR, size - size // 2, rng)
+    everyday = _grammar_sentences(EVERYDAY_GRAMMAR, size // 2, rng)
+    for k, sentence in enumerate(grids):  # in turn: GRID's, everyday, GRID's, ...
+        sentences.append(sentence)
+        if k < len(everyday):
+            sentences.append(everyday[k])
+    return sentences
+
+
+def _grammar_sentences(grammar: Sequence[Sequence[str]], n: int, rng: np.random.Generator
+                       ) -> list[str]:
+    """``n`` distinct sentences of ``grammar`` (one phrase of each group in turn), drawn
+    without replacement."""
     total = int(np.prod([len(g) for g in grammar]))
-    for index in rng.permutation(total)[:size]:
+    sentences = []
+    for index in rng.permutation(total)[:n]:
         words, rest = [], int(index)
         for group in grammar:
             rest, k = divmod(rest, len(group))

@@ -171,7 +171,23 @@ def test_builtin_pool_sentences(pool):
                         for label in candidate.labels)
         assert design.MIN_SYLLABLES <= syllables <= design.MAX_SYLLABLES + 1  # erhua adds one
     english = design.builtin_pool("en", 50, seed=2)
-    assert len(set(english)) == 50 and all(len(s.split()) == 6 for s in english)
+    assert len(set(english)) == 50
+    grid, everyday = english[::2], english[1::2]  # the two grammars in turn
+    assert all(len(s.split()) == 6 and s.split()[0] in design.GRID_GRAMMAR[0] for s in grid)
+    assert all(any(s.startswith(p + " ") for p in design.EVERYDAY_GRAMMAR[0]) for s in everyday)
+
+
+def test_the_english_pool_holds_every_english_phone():
+    """GRID's vocabulary has no HH, NG, SH, ZH, ER, OY or UH; the everyday grammar has them,
+    and so does the English demo's designed script."""
+    from unitsel.text.inventory import get_language
+
+    labels = set(get_language("en").labels())
+    pool, _ = design.make_candidates(design.builtin_pool("en", 400, seed=0), "en")
+    assert {x for c in pool for x in c.labels} == labels
+    script, _ = design.make_candidates(
+        demo_corpus.shipped_script("en", demo_corpus.default_sentences("en"), 0), "en")
+    assert {x for c in script for x in c.labels} == labels
 
 
 def test_design_is_deterministic():
