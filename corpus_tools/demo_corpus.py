@@ -84,7 +84,8 @@ PRESET = "ultrafast"
 SPEAKER_VERSION = 5
 #: The designed scripts' version (the built-in pools and the shipped scripts); a cached demo
 #: corpus of another is rebuilt. 2: the English pool adds an everyday grammar
-#: (:data:`corpus_tools.design.EVERYDAY_GRAMMAR`), so the English script holds every phone.
+#: (:data:`corpus_tools.design.EVERYDAY_GRAMMAR`), so the English script holds every phone,
+#: and "a" is the article in its sentences (:data:`unitsel.text.english.ARTICLE_A`).
 SCRIPT_VERSION = 2
 
 #: Where the designed default scripts are shipped (module docstring, Speed).

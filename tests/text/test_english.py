@@ -63,6 +63,27 @@ def test_letters_are_letter_names(letter, name):
     assert pronounce(letter.upper()) == pronounce(name)
 
 
+@pytest.mark.parametrize(("text", "labels"), [
+    ("a good book", ["AH", "G", "UH", "D", "B", "UH", "K"]),
+    ("A man saw a bird.", ["AH", "M", "AE", "N", "S", "AO", "AH", "B", "ER", "D"]),
+    ('Fine. "A cat"', ["F", "AY", "N", "sil", "AH", "K", "AE", "T"]),
+    ("plan A", ["P", "L", "AE", "N", "EY"]),
+    ("bin blue at A one now", ["B", "IH", "N", "B", "L", "UW", "AE", "T", "EY", "W", "AH", "N",
+                               "N", "AW"]),
+])
+def test_a_is_the_article_in_running_text_and_a_capital_inside_a_sentence_the_letter(
+        text, labels):
+    assert list(text_to_utterance(text, "en").labels[1:-1]) == labels
+
+
+def test_grids_letter_names_make_every_one_letter_word_a_letter():
+    from unitsel.speech import target_units
+
+    grid = target_units("bin blue at a one now", "en", letter_names=GRID_LETTER_NAMES).labels
+    assert list(grid[7:10]) == ["AE", "T", "EY"]
+    assert list(target_units("at a one", "en").labels[1:4]) == ["AE", "T", "AH"]
+
+
 def test_letters_not_taken_from_the_dictionarys_first_entry():
     # CMUdict's first entry for "a" is the article AH0; GRID says the letter /eI/.
     assert pronounce("a") == ["EY"]

@@ -159,17 +159,17 @@ def _english_token(word: str, phones: Sequence[str]) -> tuple[str, list[str]]:
 
 def _english_plan(text: str, letter_names: Mapping[str, Sequence[str]] | None
                   ) -> tuple[list[PlannedUnit], list[tuple[str, str]]]:
-    """:func:`~unitsel.text.english.english_plan`, one-letter words said with
-    ``letter_names`` (GRID's "zed") when given."""
-    from unitsel.text.english import LETTER_NAMES, english_plan
+    """:func:`~unitsel.text.english.english_plan`, every one-letter word said with
+    ``letter_names`` (GRID's "zed"; "a" too, the letter and not the article) when given."""
+    from unitsel.text.english import english_plan
 
     plan, words = english_plan(text)
     if not letter_names:
         return plan, words
     changed: dict[int, list[str]] = {}
-    for w, (written, pron) in enumerate(words):
+    for w, (written, _) in enumerate(words):
         key = written.strip().lower()
-        if len(key) == 1 and key in letter_names and pron == " ".join(LETTER_NAMES.get(key, ())):
+        if len(key) == 1 and key.isalpha() and key in letter_names:
             changed[w] = list(letter_names[key])
     if not changed:
         return plan, words

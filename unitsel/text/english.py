@@ -6,10 +6,15 @@ table in the user cache: :mod:`unitsel.text.pronunciations`), first
 entry, stress digits stripped (``AH0`` → ``AH``). Rules applied on top of the dictionary:
 
 - **Letters.** A one-letter word is its letter name (``a`` → ``EY``, ``f`` → ``EH F``, ``u`` →
-  ``Y UW``), never the dictionary's first entry (which gives ``AH`` for "a"). GRID speaks its
-  letter words this way. :data:`LETTER_NAMES` is American (``z`` = "zee");
-  :data:`GRID_LETTER_NAMES` says "zed", as GRID's British speakers do. An all-capital word of
-  2–5 letters that is not in the dictionary is spelled out (``GPU`` → "G P U").
+  ``Y UW``), never the dictionary's first entry. GRID speaks its letter words this way.
+  :data:`LETTER_NAMES` is American (``z`` = "zee"); :data:`GRID_LETTER_NAMES` says "zed", as
+  GRID's British speakers do. An all-capital word of 2–5 letters that is not in the dictionary
+  is spelled out (``GPU`` → "G P U").
+- **The article.** In running text (:func:`english_plan`) "a" is the article ``AH`` (*a good
+  book*), and so is "A" at the start of a sentence; a capital "A" inside one is the letter
+  (*plan A*, *at A one*). :func:`pronounce` of "a" alone is the letter; with GRID's letter names
+  (:func:`unitsel.speech.target_units`' ``letter_names``, the aligner's ``--zed``) every
+  one-letter word is a letter, as in GRID's sentences.
 - **Apostrophes** (``'``, ``’``, ``ʼ``): the dictionary has most contractions (don't, it's,
   'cause); otherwise a clitic ('s, 'll, 're, 've, 'd, 'm, n't) is added to the pronounced stem
   ('s by the plural rule: ``IH Z`` after sibilants, ``S`` after voiceless, else ``Z``). Quotes
@@ -403,6 +408,12 @@ def _spoken_phones(match: re.Match[str]) -> list[str] | None:
     return None
 
 
+#: "a" in running text: the article (module docstring, The article).
+ARTICLE_A = ("AH",)
+#: Marks after which a word starts a sentence.
+SENTENCE_ENDS = frozenset(".!?。！？…⋯\n")
+
+
 def _is_acronym(word: str) -> bool:
     """An all-capital ASCII word of 2–5 letters (spelled out when the dictionary lacks it)."""
     return word.isascii() and word.isalpha() and word.isupper() and 2 <= len(word) <= 5
@@ -443,10 +454,14 @@ def english_plan(text: str) -> tuple[list[PlannedUnit], list[tuple[str, str]]]:
         words.append((written, " ".join(phones)))
         plan.extend(PlannedUnit(label, word=index) for label in phones)
 
+    sentence_start = True
     for match in _TOKEN_RE.finditer(text):
         kind, token, position = match.lastgroup, match.group(), match.start()
         if kind == "space":
             continue
+        starts_sentence, sentence_start = sentence_start, (
+            kind in ("ellipsis", "newline") or token in SENTENCE_ENDS
+            or (sentence_start and kind == "char" and token not in PAUSES))  # (an opening quote)
         spoken = _spoken_phones(match)
         if spoken is not None:
             add_word(token, spoken)
@@ -454,7 +469,10 @@ def english_plan(text: str) -> tuple[list[PlannedUnit], list[tuple[str, str]]]:
             # quotes around a word are dropped unless the dictionary has them ('cause, students')
             written = token if fold(token) in _dictionary() else token.strip(_APOSTROPHES)
             position += token.find(written)
-            phones = _lookup(fold(written), LETTER_NAMES)
+            if written == "a" or (written == "A" and starts_sentence):
+                phones = list(ARTICLE_A)
+            else:
+                phones = _lookup(fold(written), LETTER_NAMES)
             if phones is None and _is_acronym(written):
                 phones = [p for letter in written.lower() for p in LETTER_NAMES[letter]]
             if phones is None:
@@ -485,6 +503,7 @@ def english_plan(text: str) -> tuple[list[PlannedUnit], list[tuple[str, str]]]:
 
 
 __all__ = [
+    "ARTICLE_A",
     "GRID_LETTER_NAMES",
     "LETTER_NAMES",
     "dictionary_pronunciations",
