@@ -10,7 +10,10 @@ from __future__ import annotations
 #: Longest culprit (a word, a label, a span of text) quoted whole in a message.
 MAX_QUOTED = 60
 #: Longest line of an error message shown whole (the commands' ``error:`` line, the studio page).
-MAX_LINE = 400
+#: A message quotes its culprits through :func:`quote`, cut at :data:`MAX_QUOTED`; this cap
+#: only keeps a culprit that was not from flooding a terminal, so it leaves room for a long
+#: message's advice (a wrong-language alignment's hint makes 430 characters).
+MAX_LINE = 1000
 #: What a user is told when the machine has not the memory their input asks for.
 MEMORY_MESSAGE = ("not enough memory for this input (is a duration, size or count in it far "
                   "larger than intended?)")

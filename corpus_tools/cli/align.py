@@ -50,7 +50,8 @@ def add_align_command(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="alignment file to write (.TextGrid, .json, .lab or .align), or a folder")
     p.add_argument("--zed", action="store_true",
-                   help="English: the one-letter word 'z' is said 'zed' (British, as in GRID)")
+                   help="English: GRID's letter words: every one-letter word is a letter name "
+                   "('a' too, not the article) and 'z' is said 'zed' (British, as in GRID)")
     p.add_argument("--no-adapt", action="store_true",
                    help="skip the speaker adaptation (stage 2) after the DTW: the DTW "
                    "alignment only")

@@ -57,6 +57,23 @@ def test_bad_input_gives_one_clear_line_and_status_2(args, needle):
     assert needle in result.stderr
 
 
+def test_a_long_message_keeps_its_advice_and_a_huge_line_is_cut():
+    from unitsel.errors import MAX_LINE, error_text
+
+    advice = "x" * 500 + "; nothing was written"
+    assert error_text(advice) == advice
+    assert len(error_text("y" * 50_000)) < MAX_LINE + 40
+    grid, mandarin = (DATA / "grid_s1" / "video" / "bbaf3s.mpg",
+                      DATA / "charsiu_zh" / "SSB00050015.TextGrid")
+    if not (grid.exists() and mandarin.exists()):
+        pytest.skip(f"shared data not found at {DATA} (../shared/data is absent)")
+    result = subprocess.run([sys.executable, "-m", "corpus_tools", "build", str(grid),
+                             "--alignment", str(mandarin), "--lang", "en", "-o", "unused.corpus"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "give --lang zh" in result.stderr and "…" not in result.stderr, result.stderr
+
+
 def test_grid_alignment_defaults_to_english():
     path = DATA / "grid_s1" / "align" / "bbaf3s.align"
     if not path.exists():
