@@ -76,6 +76,25 @@ def test_a_is_the_article_in_running_text_and_a_capital_inside_a_sentence_the_le
     assert list(text_to_utterance(text, "en").labels[1:-1]) == labels
 
 
+@pytest.mark.parametrize(("text", "words", "labels"), [
+    ("Dr. Who is here.", ["Dr", "Who", "is", "here"], "D AA K T ER HH UW IH Z HH IY R"),
+    ("on Sunset Dr. now", ["on", "Sunset", "Dr", "now"], "AA N S AH N S EH T D R AY V N AW"),
+    ("St. Louis, Main St.", ["St", "Louis", "Main", "St"],
+     "S EY N T L UW IH S sil M EY N S T R IY T"),
+    ("Mr. Smith", ["Mr", "Smith"], "M IH S T ER S M IH TH"),
+    ("e.g. the U.S. at 5 a.m.", ["e.g.", "the", "U.S.", "at", "5", "a.m."],
+     "IY JH IY DH AH Y UW EH S AE T F AY V EY EH M"),
+    ("1999's end", ["1999's", "end"], "N AY N T IY N N AY N T IY N AY N Z EH N D"),
+    ("Prof. X vs. Y", ["Prof", "X", "vs", "Y"], "P R AH F EH S ER EH K S V ER S AH S W AY"),
+])
+def test_abbreviations_initialisms_and_a_numbers_s(text, words, labels):
+    """An abbreviation's full stop is no pause; Dr. and St. before a name are doctor and
+    saint; letters with full stops are spelled; a number's 's follows the plural rule."""
+    utterance = text_to_utterance(text, "en")
+    assert [w.text for w in utterance.words] == words
+    assert " ".join(utterance.labels[1:-1]) == labels
+
+
 def test_grids_letter_names_make_every_one_letter_word_a_letter():
     from unitsel.speech import target_units
 

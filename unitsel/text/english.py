@@ -15,6 +15,10 @@ entry, stress digits stripped (``AH0`` → ``AH``). Rules applied on top of the 
   (*plan A*, *at A one*). :func:`pronounce` of "a" alone is the letter; with GRID's letter names
   (:func:`unitsel.speech.target_units`' ``letter_names``, the aligner's ``--zed``) every
   one-letter word is a letter, as in GRID's sentences.
+- **Abbreviations** (:data:`ABBREVIATIONS`): the full stop after *Mr.*, *Mrs.*, *Ms.*, *Dr.*,
+  *St.*, *Mt.*, *Prof.*, *Jr.*, *Sr.* and *vs.* is no pause; *Dr.* and *St.* are *doctor* and
+  *saint* before a capitalised word, else *drive* and *street*. Letters with full stops (*e.g.*,
+  *U.S.*, *a.m.*) are spelled, with no pauses.
 - **Apostrophes** (``'``, ``’``, ``ʼ``): the dictionary has most contractions (don't, it's,
   'cause); otherwise a clitic ('s, 'll, 're, 've, 'd, 'm, n't) is added to the pronounced stem
   ('s by the plural rule: ``IH Z`` after sibilants, ``S`` after voiceless, else ``Z``). Quotes
@@ -27,8 +31,9 @@ entry, stress digits stripped (``AH0`` → ``AH``). Rules applied on top of the 
   number from 1100 to 2099 is read as a year: "1984" → nineteen eighty-four, "2026" → twenty
   twenty-six, "1900" → nineteen hundred, "1905" → nineteen oh five, but "2000"–"2009" → two
   thousand (five); write "2,026" for the cardinal. Ordinals and plurals: "21st" → twenty-first,
-  "1990s" → nineteen nineties. Times: "3:05" → three oh five, "3:00" → three o'clock, "15:00"
-  → fifteen hundred. Money: "$3.50" → three dollars fifty cents (also € £ ¥).
+  "1990s" → nineteen nineties, "1999's" by the plural rule. Times: "3:05" → three oh five,
+  "3:00" → three o'clock, "15:00" → fifteen hundred. Money: "$3.50" → three dollars fifty
+  cents (also € £ ¥).
 - **Symbols** read as words: % percent, & and, + plus, = equals, @ at, ° degrees, and a
   currency sign on its own (``5€`` → five euros).
 - **Punctuation** in :data:`unitsel.text.durations.PAUSES` becomes a pause (``...`` counts as ``…``,
@@ -103,7 +108,8 @@ _TOKEN_RE = re.compile(
     (?P<time>(?<![0-9.,:])(?:[01]?[0-9]|2[0-3]):[0-5][0-9](?![0-9]|:[0-9]))
   | (?P<currency>[$€£¥])(?P<amount>{_NUMBER})
   | (?:(?<![0-9A-Za-z])(?P<sign>[-−]))?(?P<number>{_NUMBER})
-        (?P<suffix>(?i:st|nd|rd|th|s)(?![{_LATIN}]))?
+        (?P<suffix>(?:(?i:st|nd|rd|th|s)|[{_APOSTROPHES}](?i:s))(?![{_LATIN}]))?
+  | (?P<initialism>(?<![{_LATIN}{_MARKS}.])(?:[A-Za-z]\.){{2,}})
   | (?P<word>[{_APOSTROPHES}]?{_LETTER_RUN}(?:[{_APOSTROPHES}]{_LETTER_RUN})*[{_APOSTROPHES}]?)
   | (?P<ellipsis>\.\.\.)
   | (?P<dash>--+)
@@ -394,13 +400,15 @@ def _spoken_phones(match: re.Match[str]) -> list[str] | None:
         return _say(_money(match.group("currency"), match.group("amount")))
     if match.group("number") is not None:
         number = (match.group("sign") or "") + match.group("number")
-        suffix = (match.group("suffix") or "").lower()
-        if suffix == "s":  # 1990s, 80s
+        suffix = (match.group("suffix") or "").lower().lstrip(_APOSTROPHES)
+        if suffix == "s":  # 1990s, 80s, 1999's
             return _add_s(_say(number_to_words(number)))
         if suffix:  # 21st, 100th
             return _say_ordinal(number_to_words(number, years=False))
         return _say(number_to_words(number))
     token = match.group()
+    if match.lastgroup == "initialism":  # e.g., U.S., a.m.: the letters, no pauses
+        return [p for letter in token.lower() if letter != "." for p in LETTER_NAMES[letter]]
     if match.lastgroup == "char" and token in _SYMBOL_WORDS:
         return pronounce(_SYMBOL_WORDS[token])
     if match.lastgroup == "char" and token in _CURRENCIES:
@@ -410,6 +418,14 @@ def _spoken_phones(match: re.Match[str]) -> list[str] | None:
 
 #: "a" in running text: the article (module docstring, The article).
 ARTICLE_A = ("AH",)
+#: Abbreviations whose full stop ends no sentence (it is no pause), with the words they are
+#: read as where the dictionary's are not meant: before a capitalised word (a name: *Dr.
+#: Who*, *St. Louis*) and elsewhere (*Sunset Dr.*, *Main St.*); None keeps the dictionary's.
+ABBREVIATIONS: dict[str, tuple[str, str] | None] = {
+    "mr": None, "mrs": None, "ms": None, "mt": None, "jr": None, "sr": None,
+    "dr": ("doctor", "drive"), "st": ("saint", "street"), "prof": ("professor", "professor"),
+    "vs": ("versus", "versus"),
+}
 #: Marks after which a word starts a sentence.
 SENTENCE_ENDS = frozenset(".!?。！？…⋯\n")
 
@@ -455,9 +471,10 @@ def english_plan(text: str) -> tuple[list[PlannedUnit], list[tuple[str, str]]]:
         plan.extend(PlannedUnit(label, word=index) for label in phones)
 
     sentence_start = True
+    silent_stop = -1  # the position of an abbreviation's full stop
     for match in _TOKEN_RE.finditer(text):
         kind, token, position = match.lastgroup, match.group(), match.start()
-        if kind == "space":
+        if kind == "space" or position == silent_stop:
             continue
         starts_sentence, sentence_start = sentence_start, (
             kind in ("ellipsis", "newline") or token in SENTENCE_ENDS
@@ -469,10 +486,18 @@ def english_plan(text: str) -> tuple[list[PlannedUnit], list[tuple[str, str]]]:
             # quotes around a word are dropped unless the dictionary has them ('cause, students')
             written = token if fold(token) in _dictionary() else token.strip(_APOSTROPHES)
             position += token.find(written)
+            key, after = fold(written), match.end()
             if written == "a" or (written == "A" and starts_sentence):
                 phones = list(ARTICLE_A)
+            elif key in ABBREVIATIONS:
+                if text[after:after + 1] == "." and text[after:after + 3] != "...":
+                    silent_stop = after
+                name = text[after:].lstrip(". \t")[:1].isupper()
+                reading = ABBREVIATIONS[key]
+                phones = _lookup(key if reading is None else reading[0 if name else 1],
+                                 LETTER_NAMES)
             else:
-                phones = _lookup(fold(written), LETTER_NAMES)
+                phones = _lookup(key, LETTER_NAMES)
             if phones is None and _is_acronym(written):
                 phones = [p for letter in written.lower() for p in LETTER_NAMES[letter]]
             if phones is None:
@@ -503,6 +528,7 @@ def english_plan(text: str) -> tuple[list[PlannedUnit], list[tuple[str, str]]]:
 
 
 __all__ = [
+    "ABBREVIATIONS",
     "ARTICLE_A",
     "GRID_LETTER_NAMES",
     "LETTER_NAMES",
