@@ -36,7 +36,9 @@ def add_say_command(subparsers: argparse._SubParsersAction) -> argparse.Argument
     p.add_argument("text", help="what to say (Mandarin by default)")
     p.add_argument("-o", "--output", metavar="OUT.mp4", help="the video to write")
     p.add_argument("--frames", metavar="DIR", help="write PNG frames (and audio.wav) instead")
-    p.add_argument("--lang", choices=("zh", "en"), default="zh")
+    p.add_argument("--lang", choices=("zh", "en"), default="zh",
+                   help="language of TEXT and of the demo speaker (default zh: Mandarin; en: "
+                   "English, with its own demo corpus)")
     p.add_argument("--method", choices=("unitsel", "dvm"), default="unitsel",
                    help="unitsel: unit selection from the demo corpus (default); dvm: the "
                    "parametric WB-DVM directly (the baseline)")
