@@ -23,7 +23,7 @@ from corpus_tools.aligner.features import (
     voiced_span,
 )
 from corpus_tools.aligner.hmm import adapt_alignments
-from corpus_tools.aligner.sphinx import sphinx_align, sphinx_available
+from corpus_tools.aligner.sphinx import POOR_FIT, sphinx_available, sphinx_score
 from corpus_tools.aligner.transcript import LetterNames, read_transcript, retime, tidy_bounds
 from unitsel.errors import PronunciationError, TextError, UnitselError
 from unitsel.speech import target_units
@@ -50,6 +50,7 @@ def align_audio(
     progress: Callable[[int, int], None] | None = None,
     failed: Callable[[int, UnitselError], None] | None = None,
     first_pass: str = "auto",
+    notes: Callable[[int, str], None] | None = None,
 ) -> list[Utterance | None]:
     """Align decoded recordings of one speaker to their texts (both stages).
 
@@ -78,6 +79,11 @@ def align_audio(
         Called as ``failed(index, error)`` for a recording that cannot be aligned; the others
         are aligned (and adapted) without it, and its entry is None. Without it, the first
         such error is raised.
+    notes : callable, optional
+        Called as ``notes(index, message)`` for an English recording whose transcript
+        probably is not what is said: PocketSphinx finds no alignment of it (the DTW's is
+        used), or its words score below :data:`~corpus_tools.aligner.sphinx.POOR_FIT` a frame.
+        The alignment is returned all the same.
 
     Raises
     ------
@@ -94,17 +100,25 @@ def align_audio(
     first, kept, by_dtw = [], [], []
     for n, (audio, text, source) in enumerate(zip(audios, texts, sources, strict=True)):
         try:
-            aligned = rough = None
+            aligned = rough = fit = None  # fit: PocketSphinx's, of a recording in one piece
             if use_sphinx and audio.duration > LONG_RECORDING_SECONDS:
                 rough = dtw_align(audio, text, lang, letter_names=letter_names)
                 aligned = align_in_chunks(audio, rough)
             elif use_sphinx:
                 check_fits(audio, text, lang, letter_names=letter_names)
-                aligned = sphinx_align(audio, target_units(text, lang,
-                                                           letter_names=letter_names))
+                aligned, _, fit = sphinx_score(audio, target_units(text, lang,
+                                                                   letter_names=letter_names))
             if aligned is None:
+                if use_sphinx and notes is not None:
+                    notes(n, "PocketSphinx finds no alignment of the transcript to the speech, so "
+                          "the DTW's (less exact) is used: check that the transcript is what is "
+                          "said, in the language given")
                 aligned = rough or dtw_align(audio, text, lang, letter_names=letter_names)
                 by_dtw.append(len(first))
+            elif fit is not None and fit < POOR_FIT and notes is not None:
+                notes(n, f"the transcript fits the speech poorly (its words score {fit:.0f} a "
+                      f"frame, what is said above {POOR_FIT:.0f}): check that it is what is "
+                      "said, in the language given")
             first.append(aligned)
             kept.append(n)
         except UnitselError as error:
@@ -135,6 +149,7 @@ def align_many(
     progress: Callable[[int, int], None] | None = None,
     failed: Callable[[int, UnitselError], None] | None = None,
     first_pass: str = "auto",
+    notes: Callable[[int, str], None] | None = None,
 ) -> list[Utterance | None]:
     """Align several recordings of one speaker, each to its transcript; the speaker adaptation
     (stage 2) shares its unit models across all of them, which is worth more the more speech
@@ -144,8 +159,8 @@ def align_many(
     ----------
     pairs : sequence of (media, transcript)
         As the arguments of :func:`align`.
-    lang, letter_names, adapt, progress, first_pass
-        See :func:`align_audio`.
+    lang, letter_names, adapt, progress, first_pass, notes
+        See :func:`align_audio` (``notes`` with this list's indices).
     failed : callable, optional
         Called as ``failed(index, error)`` for a pair that cannot be read or aligned; the
         others are aligned together and its entry is None. Without it, the first such error
@@ -174,7 +189,8 @@ def align_many(
                           letter_names=letter_names, adapt=adapt,
                           transcript_sources=[read[n][1] for n in kept], progress=progress,
                           first_pass=first_pass,
-                          failed=None if failed is None else lambda k, e: failed(kept[k], e))
+                          failed=None if failed is None else lambda k, e: failed(kept[k], e),
+                          notes=None if notes is None else lambda k, m: notes(kept[k], m))
     out: list[Utterance | None] = [None] * len(pairs)
     for n, utterance in zip(kept, aligned, strict=True):
         out[n] = utterance

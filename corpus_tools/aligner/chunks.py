@@ -101,8 +101,8 @@ def align_in_chunks(audio: Audio, rough: Utterance) -> Utterance | None:
         lo, hi = round(edges[i] * SAMPLE_RATE), round(edges[j] * SAMPLE_RATE)
         if stop <= first:
             return None, -np.inf
-        piece, score = sphinx_score(Audio(samples[lo:hi], SAMPLE_RATE, audio.path),
-                                    _piece(rough, first, stop))
+        piece, score, _ = sphinx_score(Audio(samples[lo:hi], SAMPLE_RATE, audio.path),
+                                       _piece(rough, first, stop))
         if piece is None or max(w.end - w.start for w in piece.words) > MAX_WORD_SECONDS:
             return None, -np.inf
         # cut in the middle of a pause, a chunk starts and ends in silence

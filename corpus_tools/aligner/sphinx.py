@@ -82,6 +82,11 @@ ONSET_SOUND_DB, ONSET_GAP, ONSET_SOUND_REACH = 10.0, 0.1, 0.3
 #: ... and the word starts this long (s) before it (a stop's closure; the lips move before
 #: they are heard).
 ONSET_LEAD = 0.05
+#: Below this mean score per frame of the words (PocketSphinx's scores are relative to the best
+#: state of each frame), the transcript probably is not what is said. On 129 GRID tuning clips
+#: their own transcripts scored -27.0 to -16.3 (median -16.6) and a recording of 29 of them
+#: joined -29.4; another clip's transcript 50 times below -40 and 47 times not at all.
+POOR_FIT = -40.0
 
 
 def sphinx_available() -> bool:
@@ -293,13 +298,13 @@ def sphinx_align(audio: Audio, template: Utterance,
                  boundary_shifts: Mapping[tuple[str, str], float] | None = None
                  ) -> Utterance | None:
     """Align ``template``'s units to ``audio`` with PocketSphinx (:func:`sphinx_score`
-    without the score)."""
+    without the scores)."""
     return sphinx_score(audio, template, boundary_shifts)[0]
 
 
 def sphinx_score(audio: Audio, template: Utterance,
                  boundary_shifts: Mapping[tuple[str, str], float] | None = None
-                 ) -> tuple[Utterance | None, float]:
+                 ) -> tuple[Utterance | None, float, float]:
     """Align ``template``'s units (English, CMU phones) to ``audio`` with PocketSphinx.
 
     Parameters
@@ -322,18 +327,21 @@ def sphinx_score(audio: Audio, template: Utterance,
     float
         Its acoustic log-likelihood (-inf for None): comparable between templates on the
         same audio.
+    float
+        The mean score per frame of its words (-inf for None): how well the transcript fits
+        the speech, comparable between recordings (:data:`POOR_FIT`).
     """
     samples = analysis_samples(audio)
     total = len(samples) / SAMPLE_RATE
     phones = _word_phones(template)
     if not all(phones):
-        return None, -np.inf
+        return None, -np.inf, -np.inf
     names = [f"w{k}" for k in range(len(phones))]
     dictionary = {name: " ".join(u.label for u in units)
                   for name, units in zip(names, phones, strict=True)}
     entries = _decode(samples, names, dictionary)
     if entries is None:
-        return None, -np.inf
+        return None, -np.inf, -np.inf
     sil = next(u for u in template.units if u.label == SIL)
     units: list[TimedUnit] = [sil]
     starts: list[float] = [0.0]
@@ -348,7 +356,7 @@ def sphinx_score(audio: Audio, template: Utterance,
             continue
         k = names.index(name) if spoken >= len(names) or names[spoken] != name else spoken
         if k != spoken or [p for p, *_ in word_phones] != [u.label for u in phones[k]]:
-            return None, -np.inf
+            return None, -np.inf, -np.inf
         word_start.append(len(units))
         for unit, (_, phone_start, _) in zip(phones[k], word_phones, strict=True):
             units.append(unit)
@@ -356,7 +364,7 @@ def sphinx_score(audio: Audio, template: Utterance,
         spoken += 1
         end = (start + duration) * SPHINX_HOP_SECONDS
     if spoken != len(names):
-        return None, -np.inf
+        return None, -np.inf, -np.inf
     if units[-1].label == SIL:  # a pause after the last word is the closing silence
         units.pop()
         starts.pop()
@@ -381,11 +389,14 @@ def sphinx_score(audio: Audio, template: Utterance,
                                 samples)
     bounds = shift_word_boundaries(result.units, bounds, boundary_shifts)
     score = float(sum(entry[-1] for entry in entries))
-    return retime(result, tidy_bounds(bounds, total), audio.path), score
+    words = [entry for entry in entries if entry[0] in dictionary]
+    fit = sum(entry[-1] for entry in words) / max(1, sum(entry[2] for entry in words))
+    return retime(result, tidy_bounds(bounds, total), audio.path), score, float(fit)
 
 
 __all__ = ["CODA_DB", "CODA_REACH", "EDGE_FLOOR_SECONDS", "EDGE_GAP_FRAMES", "EDGE_HOP_SECONDS",
            "ONSET_DB", "ONSET_GAP", "ONSET_LEAD", "ONSET_REACH", "ONSET_RUN", "ONSET_SEARCH",
-           "ONSET_SOUND_DB", "ONSET_SOUND_REACH", "ONSET_SPEECH_DB", "SPHINX_HOP_SECONDS",
-           "SPHINX_MIN_PAUSE", "SPHINX_TOPN", "STOP_ONSETS", "refine_pause_edges", "speech_onset",
-           "sphinx_align", "sphinx_available", "sphinx_score"]
+           "ONSET_SOUND_DB", "ONSET_SOUND_REACH", "ONSET_SPEECH_DB", "POOR_FIT",
+           "SPHINX_HOP_SECONDS", "SPHINX_MIN_PAUSE", "SPHINX_TOPN", "STOP_ONSETS",
+           "refine_pause_edges", "speech_onset", "sphinx_align", "sphinx_available",
+           "sphinx_score"]

@@ -114,7 +114,9 @@ def run_align(args: argparse.Namespace) -> int:
                                f"{out.parent.name if len(pairs) > 1 else out.name}")
         out.parent.mkdir(exist_ok=True)
     utterances = align_many(pairs, args.lang, letter_names=letter_names,
-                            adapt=not args.no_adapt)
+                            adapt=not args.no_adapt, notes=lambda n, message: print(
+                                f"corpus-tools align: note: {pairs[n][0]}: {message}",
+                                file=sys.stderr))
     for (media, _), utterance, out in zip(pairs, utterances, outputs, strict=True):
         write_alignment(utterance, out, _SUFFIXES[out.suffix.lower()])
         spoken = [u for u in utterance.units if u.label != "sil"]

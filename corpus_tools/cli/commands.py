@@ -143,7 +143,8 @@ def aligned_jobs(inputs: Sequence[str], transcripts: Sequence[str], language: st
     if not pairs:
         return [], failures
     utterances = align_many(pairs, language, failed=lambda n, error: failures.append(
-        BuildFailure(str(pairs[n][0]), str(error))))
+        BuildFailure(str(pairs[n][0]), str(error))), notes=lambda n, message: print(
+            f"corpus-tools build: note: {pairs[n][0]}: {message}", file=sys.stderr))
     folder = output.with_name(output.name + ".alignments")
     folder.mkdir(parents=True, exist_ok=True)
     jobs = []

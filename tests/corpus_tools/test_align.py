@@ -520,6 +520,26 @@ def test_cli_refuses_bad_arguments(synthetic_recording, tmp_path):
     assert not list(tmp_path.glob("e.xyz*"))
 
 
+def test_a_transcript_that_is_not_what_is_said_gets_a_note(tmp_path, capsys):
+    """The alignment is written all the same (exit 0), with a note on stderr: PocketSphinx
+    finds none (another sentence), or its words fit the speech poorly; the clip's own
+    transcript and a near miss (one word wrong) get none."""
+    from corpus_tools import cli
+
+    _need(GRID)
+    clip = str(GRID / "video" / "bbaf3s.mpg")
+    for text, note in (("bin blue at f three soon", None), ("bin red at f three soon", None),
+                       ("place red at x nine now", "finds no alignment"),
+                       ("set green at c four please", "fits the speech poorly")):
+        assert cli.main(["align", clip, text, "--lang", "en", "-o",
+                         str(tmp_path / "x.TextGrid")]) == 0
+        err = capsys.readouterr().err
+        if note is None:
+            assert "note" not in err, (text, err)
+        else:
+            assert err.count("\n") == 1 and note in err and "bbaf3s.mpg" in err, (text, err)
+
+
 def test_registered_command_prints_one_line_and_exits_2(tmp_path, capsys):
     from corpus_tools import cli
 
