@@ -24,8 +24,7 @@ Candidate pools
       probability ∝ sqrt(frequency), seeded;
     - English: sentences of two grammars in turn, seeded: GRID's (command colour preposition
       letter digit adverb) and an everyday one (:data:`EVERYDAY_GRAMMAR`: subject verb object
-      place), whose words hold the phones GRID's vocabulary lacks (HH, NG, SH, ZH, ER, OY, UH)
-      and open vowels at the end of a sentence.
+      place), whose words hold the phones GRID's vocabulary lacks (HH, NG, SH, ZH, ER, OY, UH).
 
 Coverage
     Per label: combinations covered by the script, combinations *reachable* (occurring anywhere
@@ -66,7 +65,7 @@ GRID_GRAMMAR = (("bin", "lay", "place", "set"), ("blue", "green", "red", "white"
                 ("again", "now", "please", "soon"))
 #: An everyday grammar (subject verb object place) of common words: every English phone, the
 #: ones GRID's vocabulary lacks among them (HH, NG, SH, ZH, ER, OY, UH), and sentences that end
-#: on open and rounded vowels as well as on consonants.
+#: on rounded vowels (*window*, *show*, *joy*) as well as on consonants.
 EVERYDAY_GRAMMAR = (
     ("the boy", "my mother", "she", "he", "our teacher", "the young girl", "a tall man",
      "your father", "the children", "his brother", "that woman", "every player"),
