@@ -30,6 +30,18 @@ def corpus(small_grid_corpus):
         yield opened
 
 
+def _rendered_units(corpus, units, n_frames: int, fps: float) -> np.ndarray:
+    """The target unit each output frame shows, as the renderer's time-warp maps them."""
+    from unitsel.render.timewarp import time_warp
+    from unitsel.select.hardness import corpus_hardness
+
+    hardness = corpus_hardness(corpus)
+    return time_warp([u.start for u in units], [u.end for u in units],
+                     ClipTimes.from_corpus(corpus, np.zeros(len(units), dtype=np.int64)),
+                     np.arange(len(units)), n_frames, fps, morph_frames=2,
+                     hardness=np.array([hardness.get(u.label, 0.5) for u in units])).units
+
+
 def test_beta_zero_is_the_seeds_selection(corpus):
     """The clips recorded before the guide existed (the golden GRID sentence, seed cost)."""
     seed = json.loads(GOLDEN.read_text(encoding="utf-8"))["grid_seed"]
@@ -76,8 +88,6 @@ def test_a_hard_unit_shorter_than_a_frame_is_guided_on_the_frame_the_renderer_gi
     the frame that will show the closure."""
     from dataclasses import replace
 
-    from unitsel.render.timewarp import time_warp
-    from unitsel.select.hardness import corpus_hardness
 
     utterance = utterance_of("bgit5s")
     units = list(utterance.units)
@@ -90,12 +100,8 @@ def test_a_hard_unit_shorter_than_a_frame_is_guided_on_the_frame_the_renderer_gi
     lattice = build_lattice(corpus, squeezed)
     track = lattice.guide_track
     assert np.count_nonzero(track.units == k) == 1
-    hardness = corpus_hardness(corpus)
-    warp = time_warp([u.start for u in units], [u.end for u in units],
-                     ClipTimes.from_corpus(corpus, np.zeros(len(units), dtype=np.int64)),
-                     np.arange(len(units)), len(track.times), 25, morph_frames=2,
-                     hardness=np.array([hardness.get(u.label, 0.5) for u in units]))
-    np.testing.assert_array_equal(warp.units, track.units)
+    np.testing.assert_array_equal(_rendered_units(corpus, units, len(track.times), 25),
+                                  track.units)
     column = lattice.lattice.guide[lattice.lattice.offsets[k]:lattice.lattice.offsets[k + 1]]
     assert column.max() > 0  # judged, not TG = 0 for every candidate
 
@@ -190,20 +196,14 @@ def test_the_guide_judges_the_frames_of_the_output_frame_rate(corpus):
     """At 50 fps from a 25 fps corpus the guide maps the 50 fps frames as the renderer does,
     and the synthesiser selects with that guide."""
     from unitsel import Synthesizer
-    from unitsel.render.timewarp import time_warp
-    from unitsel.select.hardness import corpus_hardness
 
     utterance = utterance_of("bgit5s")
     units = utterance.units
     track = build_lattice(corpus, utterance, output_fps=50).guide_track
     assert len(track.times) == output_frame_count(utterance.end, 50)
     np.testing.assert_allclose(np.diff(track.times), 1 / 50)
-    hardness = corpus_hardness(corpus)
-    warp = time_warp([u.start for u in units], [u.end for u in units],
-                     ClipTimes.from_corpus(corpus, np.zeros(len(units), dtype=np.int64)),
-                     np.arange(len(units)), len(track.times), 50, morph_frames=2,
-                     hardness=np.array([hardness.get(u.label, 0.5) for u in units]))
-    np.testing.assert_array_equal(warp.units, track.units)
+    np.testing.assert_array_equal(_rendered_units(corpus, units, len(track.times), 50),
+                                  track.units)
     at_50 = select_units(corpus, utterance, output_fps=50)
     at_25 = select_units(corpus, utterance)
     assert [u.guide_distance for u in at_50.units] != [u.guide_distance for u in at_25.units]
