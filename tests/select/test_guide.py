@@ -88,7 +88,6 @@ def test_a_hard_unit_shorter_than_a_frame_is_guided_on_the_frame_the_renderer_gi
     the frame that will show the closure."""
     from dataclasses import replace
 
-
     utterance = utterance_of("bgit5s")
     units = list(utterance.units)
     k = next(i for i, u in enumerate(units) if u.label in ("B", "P", "M") and i > 0)
